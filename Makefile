@@ -1,0 +1,26 @@
+# sphfem: every target builds .venv from nothing when it is missing.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: test verify bench clean-venv
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --upgrade pip
+	$(PY) -m pip install -e '.[test]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q tests
+
+# Options pass through ARGS, e.g. make verify ARGS="--quick" or ARGS="--case dike_dry".
+verify: $(STAMP)
+	$(PY) -m verification verify $(ARGS)
+
+bench: $(STAMP)
+	$(PY) -m verification bench $(ARGS)
+
+clean-venv:
+	rm -rf $(VENV)
