@@ -1,0 +1,82 @@
+"""Fixed boundary particles for the water layer (Takeda et al. 1994; Morris et al. 1997;
+pressure as in Adami, Hu & Adams 2012, JCP 231:7057).
+
+Wall particles do not move. Each stage they take values extrapolated from the water around
+them (Shepard-weighted, so a wall particle with few water neighbours still gets a fair value):
+
+- pressure  p_w = [ sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf ] / sum_f W_wf,
+  r_wf = x_w - x_f. The body-force term makes the wall continue the hydrostatic gradient;
+  without it the error near the bottom is several times larger (formulas.md, measured here).
+- density   from the inverse Tait law (eq. 8), so the wall pushes back like water;
+- velocity  no-slip:   v_w = 2 v_wall - v~_f (the Takeda/Morris mirror, Shepard-averaged);
+            free-slip: the normal component is mirrored, the tangential one copied,
+            v_w = v~_f - 2 ((v~_f - v_wall) . n) n.
+  The extrapolated velocity enters the viscous strain rate; continuity and artificial
+  viscosity see the wall's own (prescribed) velocity.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .eos import tait_density
+from .kernels import kernel_factor, w_value
+from .neighbours import displacement
+
+NO_SLIP = 0
+FREE_SLIP = 1
+
+
+@njit(parallel=True, cache=True)
+def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, periodic,
+                           wall_kind, water_kind, gravity, rho0_wall, p0, slip,
+                           p_wall_out, rho_out, v_ext):
+    """Fill p, rho (in place for walls) and v_ext of wall particles from water neighbours.
+
+    Non-wall particles get v_ext = v. A wall particle without water neighbours keeps
+    p = 0, rho = rho0 and v_ext = its own velocity.
+    """
+    n, dim = x.shape
+    ad = kernel_factor(h, dim)
+    for i in prange(n):
+        if kind[i] != wall_kind:
+            for a in range(dim):
+                v_ext[i, a] = v[i, a]
+            continue
+        d = np.empty(dim)
+        vs = np.zeros(dim)
+        rs = np.zeros(dim)
+        sw = 0.0
+        sp = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != water_kind:
+                continue
+            w = w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
+            sw += w
+            sp += p[j] * w
+            for a in range(dim):
+                vs[a] += v[j, a] * w
+                rs[a] += rho[j] * d[a] * w
+        if sw > 0.0:
+            gr = 0.0
+            for a in range(dim):
+                gr += gravity[a] * rs[a]
+            pw = (sp + gr) / sw
+            for a in range(dim):
+                vs[a] /= sw
+            if slip == NO_SLIP:
+                for a in range(dim):
+                    v_ext[i, a] = 2.0 * v[i, a] - vs[a]
+            else:
+                vn = 0.0
+                for a in range(dim):
+                    vn += (vs[a] - v[i, a]) * normal[i, a]
+                for a in range(dim):
+                    v_ext[i, a] = vs[a] - 2.0 * vn * normal[i, a]
+        else:
+            pw = 0.0
+            for a in range(dim):
+                v_ext[i, a] = v[i, a]
+        p_wall_out[i] = pw
+        rho_out[i] = tait_density(pw, rho0_wall[i], p0)

@@ -1,0 +1,178 @@
+"""Cell-linked-list neighbour search (Hockney & Eastwood 1988; Monaghan 1992), 2D and 3D.
+
+Cells have the size of the list radius (kernel support 2h plus a Verlet skin), so every
+neighbour of a particle lies in its own or one of the 3^d adjacent cells: the search is O(N).
+The result is a compressed neighbour list (CSR): the neighbours of particle i are
+``index[start[i]:start[i + 1]]``, in a fixed order (cells scanned in a fixed order, particles
+within a cell in index order), so every sum over neighbours is deterministic.
+
+Periodic axes use the minimum-image convention (``displacement``); such an axis needs at least
+three cells so that no cell is visited twice.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def displacement(x, i, j, box, periodic, out):
+    """out = x_i - x_j with the minimum image on periodic axes; returns |x_i - x_j|^2."""
+    r2 = 0.0
+    for a in range(x.shape[1]):
+        d = x[i, a] - x[j, a]
+        if periodic[a]:
+            d -= box[a] * np.floor(d / box[a] + 0.5)
+        out[a] = d
+        r2 += d * d
+    return r2
+
+
+@njit(cache=True)
+def cell_keys(x, lo, cell, ncell):
+    """Linear cell index of every particle (x fastest); clamps to the grid."""
+    n, dim = x.shape
+    keys = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        key = 0
+        stride = 1
+        for a in range(dim):
+            c = int(np.floor((x[i, a] - lo[a]) / cell[a]))
+            if c < 0:
+                c = 0
+            elif c >= ncell[a]:
+                c = ncell[a] - 1
+            key += c * stride
+            stride *= ncell[a]
+        keys[i] = key
+    return keys
+
+
+@njit(cache=True)
+def _cell_lists(keys, ncells):
+    """Counting sort of particles by cell: (cell_start, cell_particles)."""
+    counts = np.zeros(ncells + 1, dtype=np.int64)
+    for k in keys:
+        counts[k + 1] += 1
+    for c in range(ncells):
+        counts[c + 1] += counts[c]
+    fill = counts[:-1].copy()
+    order = np.empty(keys.shape[0], dtype=np.int64)
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        order[fill[k]] = i
+        fill[k] += 1
+    return counts, order
+
+
+@njit(cache=True, inline="always")
+def _cell_of(key, ncell, dim, coords):
+    for a in range(dim):
+        coords[a] = key % ncell[a]
+        key //= ncell[a]
+
+
+@njit(cache=True)
+def _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, out, write):
+    """Visit the 3^d cells around particle i; count (write < 0) or store its neighbours."""
+    dim = x.shape[1]
+    coords = np.empty(dim, dtype=np.int64)
+    nb = np.empty(dim, dtype=np.int64)
+    d = np.empty(dim)
+    _cell_of(keys[i], ncell, dim, coords)
+    count = 0
+    noff = 3 ** dim
+    for off in range(noff):
+        rem = off
+        key = 0
+        stride = 1
+        ok = True
+        for a in range(dim):
+            c = coords[a] + (rem % 3) - 1
+            rem //= 3
+            if c < 0 or c >= ncell[a]:
+                if periodic[a]:
+                    c = c % ncell[a]
+                else:
+                    ok = False
+                    break
+            nb[a] = c
+            key += c * stride
+            stride *= ncell[a]
+        if not ok:
+            continue
+        for p in range(cell_start[key], cell_start[key + 1]):
+            j = cell_particles[p]
+            if j == i:
+                continue
+            if displacement(x, i, j, box, periodic, d) < radius2:
+                if write >= 0:
+                    out[write + count] = j
+                count += 1
+    return count
+
+
+@njit(parallel=True, cache=True)
+def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic):
+    """CSR neighbour list of all pairs closer than ``radius`` (self excluded)."""
+    n = x.shape[0]
+    ncells = 1
+    for a in range(ncell.shape[0]):
+        ncells *= ncell[a]
+    keys = cell_keys(x, lo, cell, ncell)
+    cell_start, cell_particles = _cell_lists(keys, ncells)
+    radius2 = radius * radius
+    counts = np.empty(n, dtype=np.int64)
+    dummy = np.empty(1, dtype=np.int64)
+    for i in prange(n):
+        counts[i] = _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, dummy, -1)
+    start = np.empty(n + 1, dtype=np.int64)
+    start[0] = 0
+    for i in range(n):
+        start[i + 1] = start[i] + counts[i]
+    index = np.empty(start[n], dtype=np.int64)
+    for i in prange(n):
+        _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, index, start[i])
+    # Sort each particle's neighbours by index: the order then does not depend on cell layout.
+    for i in prange(n):
+        index[start[i]:start[i + 1]] = np.sort(index[start[i]:start[i + 1]])
+    return start, index
+
+
+def cell_sort_order(x, lo, cell, ncell):
+    """Stable permutation that sorts particles by cell, so neighbours are close in memory."""
+    keys = cell_keys(x, lo, cell, ncell)
+    return np.argsort(keys, kind="stable")
+
+
+def grid_for(lo, hi, radius, periodic):
+    """Per-axis cell sizes (>= radius) and counts covering [lo, hi].
+
+    A periodic axis is tiled exactly (cell = span / floor(span / radius)); it must hold at
+    least three cells.
+    """
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    span = hi - lo
+    nper = np.maximum(1, np.floor(span / radius)).astype(np.int64)
+    cell = np.where(periodic, span / nper, radius).astype(np.float64)
+    ncell = np.where(periodic, nper, np.ceil(span / radius)).astype(np.int64)
+    ncell = np.maximum(ncell, 1)
+    if np.any(periodic & (ncell < 3)):
+        raise ValueError("periodic axis too short: needs a length of at least 3 list radii "
+                         f"(3 x {radius:g} m); got spans {span.tolist()}")
+    return cell, ncell
+
+
+def brute_force_neighbours(x, radius, box=None, periodic=None):
+    """Reference O(N^2) search for tests: list of sorted neighbour arrays."""
+    x = np.asarray(x, dtype=np.float64)
+    d = x[:, None, :] - x[None, :, :]
+    if periodic is not None:
+        box = np.asarray(box, dtype=np.float64)
+        per = np.asarray(periodic, dtype=bool)
+        d[..., per] -= box[per] * np.floor(d[..., per] / box[per] + 0.5)
+    r2 = np.einsum("ijk,ijk->ij", d, d)
+    np.fill_diagonal(r2, np.inf)
+    return [np.flatnonzero(row < radius * radius) for row in r2]

@@ -1,0 +1,70 @@
+"""Right-hand side of the SPH system for the current state: one call = one force evaluation.
+
+Order within a stage (water layer):
+ 1. pressure of water particles from eq. (8);
+ 2. wall particles: pressure, density and velocity extrapolated from the water (boundary.py);
+ 3. gradient-correction matrices L_i (correction.py), if switched on;
+ 4. continuity (eq. 6) and velocity gradient (eq. 10), viscous stress (eq. 9);
+ 5. momentum (eq. 7), then body force (gravity, optionally ramped) and velocity damping.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from . import boundary, correction, eos, water
+from .particles import SOIL, WALL, WATER
+
+# neighbour masks indexed by kind (WATER, SOIL, WALL)
+WATER_AND_WALL = np.array([True, False, True])
+
+
+def gravity_scale(t: float, ramp_time: float) -> float:
+    """Smooth gravity ramp g(t)/g of Adami et al. (2012); 1 after ``ramp_time``."""
+    if ramp_time <= 0.0 or t >= ramp_time:
+        return 1.0
+    return 0.5 * (math.sin((-0.5 + t / ramp_time) * math.pi) + 1.0)
+
+
+@njit(parallel=True, cache=True)
+def add_body_force(dv, v, kind, layer, g, damping):
+    """dv += g - c_d v for particles of ``layer`` (walls have no acceleration)."""
+    for i in prange(dv.shape[0]):
+        if kind[i] == layer:
+            for a in range(dv.shape[1]):
+                dv[i, a] += g[a] - damping * v[i, a]
+        elif kind[i] == WALL:
+            for a in range(dv.shape[1]):
+                dv[i, a] = 0.0
+
+
+def water_rates(P, cfg, nl, ws, g, damping, stats):
+    """Fill ws.dv and ws.drho for the water layer (and the wall fields it needs)."""
+    start, index = nl.start, nl.index
+    h, box, per = cfg.h, nl.box, nl.periodic
+    use_shepard, use_gradient = correction.correction_flags(cfg.correction)
+    eos.pressure_from_density(P.rho, P.rho0, cfg.p0, P.kind, WATER, ws.p)
+    boundary.extrapolate_wall_water(P.x, P.v, P.rho, ws.p, P.kind, P.normal, start, index, h, box, per,
+                                    WALL, WATER, g, P.rho0, cfg.p0,
+                                    boundary.NO_SLIP if cfg.wall_slip == "no_slip" else boundary.FREE_SLIP,
+                                    ws.p, P.rho, ws.v_ext)
+    if use_gradient:
+        correction.correction_matrices(P.x, P.m, P.rho, P.kind, start, index, h, box, per,
+                                       WATER, WATER_AND_WALL, cfg.det_min, ws.L, ws.regular)
+        stats["fallbacks"] += int(np.count_nonzero(~ws.regular[P.kind == WATER]))
+    water.continuity_and_velocity_gradient(P.x, P.v, ws.v_ext, P.m, P.rho, P.kind, start, index, h, box, per,
+                                           WATER, WALL, WATER_AND_WALL, ws.L, use_gradient, ws.drho, ws.grad_v)
+    if cfg.viscosity > 0.0:
+        water.viscous_stress(ws.grad_v, P.kind, WATER, WALL, cfg.viscosity, ws.tau)
+    water.water_momentum(P.x, P.v, P.m, P.rho, ws.p, ws.tau, P.kind, start, index, h, box, per, WATER,
+                         WATER_AND_WALL, ws.L, use_gradient, P.rho0, cfg.c0, cfg.alpha, cfg.beta, ws.dv)
+    add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
+
+
+def shepard_density_filter(P, cfg, nl, ws):
+    """Re-initialise water density with the Shepard filter (eq. 20 applied to rho)."""
+    correction.shepard_density(P.x, P.m, P.rho, P.kind, nl.start, nl.index, cfg.h, nl.box, nl.periodic,
+                               WATER, WATER_AND_WALL, ws.rho_tmp)
+    P.rho[:] = ws.rho_tmp

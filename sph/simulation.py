@@ -1,0 +1,285 @@
+"""The run loop: neighbour-list upkeep, RK2 steps, checks, callbacks, snapshots, checkpoints.
+
+Usage (see tests/ and verification/cases/ for complete cases)::
+
+    sim = Simulation(particles, config)          # validates, checks the CFL limits
+    sim.run(steps=1000, callback=fn, every=100)  # fn(sim) every 100 steps
+    p = sim.particles.by_id("rho")
+
+A run that becomes unphysical (NaN, a particle leaving the domain, a CFL limit violated)
+raises ``SimulationError`` naming the step and the cause; snapshots and checkpoints written
+before stay on disk.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from . import integrator, io, physics
+from .config import SPHConfig
+from .correction import correction_flags
+from .kernels import SUPPORT
+from .neighbours import build_neighbour_list, cell_sort_order, grid_for
+from .particles import KIND_NAMES, SOIL, WALL, WATER, Particles
+from .workspace import Workspace
+
+
+@dataclass
+class NeighbourList:
+    start: np.ndarray
+    index: np.ndarray
+    box: np.ndarray
+    periodic: np.ndarray
+
+
+@njit(cache=True)
+def _max_displacement(x, x_build, box, periodic):
+    best = 0.0
+    for i in range(x.shape[0]):
+        s = 0.0
+        for a in range(x.shape[1]):
+            d = x[i, a] - x_build[i, a]
+            if periodic[a]:
+                d -= box[a] * np.floor(d / box[a] + 0.5)
+            s += d * d
+        if s > best:
+            best = s
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def _wrap_and_count_outside(x, kind, lo, hi, periodic):
+    """Wrap periodic axes into [lo, hi); return the first particle outside (or -1) and the count."""
+    first = -1
+    count = 0
+    for i in range(x.shape[0]):
+        out = False
+        for a in range(x.shape[1]):
+            if periodic[a]:
+                span = hi[a] - lo[a]
+                x[i, a] = lo[a] + (x[i, a] - lo[a]) % span
+            elif x[i, a] < lo[a] or x[i, a] > hi[a]:
+                out = True
+        if out:
+            count += 1
+            if first < 0:
+                first = i
+    return first, count
+
+
+def validate_particles(P: Particles, cfg: SPHConfig) -> None:
+    """Raise ValueError naming the first bad particle field, before any work."""
+    if P.dim != cfg.dim:
+        raise ValueError(f"particles are {P.dim}D but parameter 'dim' is {cfg.dim}")
+    bad_kind = ~np.isin(P.kind, [WATER, SOIL, WALL])
+    if bad_kind.any():
+        raise ValueError(f"particle 'kind' must be 0 (water), 1 (soil) or 2 (wall); got {set(P.kind[bad_kind])}")
+    if not np.any(P.kind != WALL):
+        raise ValueError("the case has no water or soil particles")
+    for name in ("rho", "m", "rho0"):
+        a = getattr(P, name)
+        bad = ~(np.isfinite(a) & (a > 0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"particle density/mass '{name}' must be finite and > 0; particle id {P.ids[i]} "
+                             f"({KIND_NAMES[int(P.kind[i])]}) has {a[i]!r} ({int(bad.sum())} such particles)")
+    for name in ("x", "v"):
+        if not np.all(np.isfinite(getattr(P, name))):
+            raise ValueError(f"particle '{name}' must be finite")
+    lo, hi = np.array(cfg.domain_lo), np.array(cfg.domain_hi)
+    outside = np.any((P.x < lo) | (P.x > hi), axis=1)
+    if outside.any():
+        i = int(np.flatnonzero(outside)[0])
+        raise ValueError(f"{int(outside.sum())} particles lie outside the domain [domain_lo, domain_hi] = "
+                         f"[{cfg.domain_lo}, {cfg.domain_hi}]; first: id {P.ids[i]} at {P.x[i].tolist()}")
+    porosity_ok = (P.porosity >= 0) & (P.porosity <= 1)
+    if not porosity_ok.all():
+        raise ValueError("particle 'porosity' must lie in [0, 1]")
+
+
+class Simulation:
+    """Owns one run's state, workspace and neighbour list; physics lives in plain functions."""
+
+    def __init__(self, particles: Particles, config: SPHConfig, *, rate_functions=None,
+                 wave_speed: float | None = None, nu_max: float | None = None, log=print):
+        validate_particles(particles, config)
+        self.particles = particles
+        self.config = config
+        self.log = log
+        self.t = 0.0
+        self.step_count = 0
+        self.damping = config.damping
+        self.stats = {"fallbacks": 0, "rebuilds": 0, "force_evals": 0, "pairs_last": 0}
+        self.rate_functions = list(rate_functions) if rate_functions is not None else [physics.water_rates]
+        self.wave_speed = float(wave_speed) if wave_speed is not None else config.c0
+        self.nu_max = nu_max if nu_max is not None else config.viscosity / config.rho_water
+        self._lo = np.array(config.domain_lo)
+        self._hi = np.array(config.domain_hi)
+        self._periodic = np.array(config.periodic, dtype=np.bool_)
+        self._box = self._hi - self._lo
+        self.radius = SUPPORT * config.h * (1.0 + config.skin)
+        self._cell, self._ncell = grid_for(self._lo, self._hi, self.radius, self._periodic)
+        self.use_shepard, self.use_gradient = correction_flags(config.correction)
+        # Start-of-run CFL check: bad input, so a ValueError naming 'dt'.
+        vmax = integrator.max_norm(particles.v, particles.kind)
+        gmag = float(np.linalg.norm(config.gravity))
+        limits = integrator.cfl_limits(config.h, self.wave_speed, vmax, gmag, self.nu_max, config)
+        for name, lim in limits.items():
+            if config.dt > lim:
+                raise ValueError(f"parameter 'dt' must be <= {lim:.4g} s (the {name} CFL limit; "
+                                 f"all limits: {', '.join(f'{k} {v:.4g} s' for k, v in limits.items())}); got {config.dt:.4g} s")
+        self.ws = Workspace.allocate(particles.n, particles.dim)
+        self.x_build = None
+        self.nl = None
+
+    # -- neighbour list --------------------------------------------------------------------
+    def _build_list(self, sort: bool) -> None:
+        P = self.particles
+        if sort:
+            order = cell_sort_order(P.x, self._lo, self._cell, self._ncell)
+            if not np.array_equal(order, np.arange(P.n)):
+                P.permute(order)
+            self.x_build = P.x.copy()
+        start, index = build_neighbour_list(self.x_build, self._lo, self._cell, self._ncell, self.radius,
+                                            self._box, self._periodic)
+        self.nl = NeighbourList(start, index, self._box, self._periodic)
+        self.stats["rebuilds"] += 1
+
+    def _maybe_rebuild(self) -> None:
+        if self.nl is None and self.x_build is not None:      # resumed from a checkpoint
+            self._build_list(sort=False)
+            return
+        if self.nl is None or _max_displacement(self.particles.x, self.x_build, self._box, self._periodic) \
+                > 0.5 * SUPPORT * self.config.h * self.config.skin:
+            self._build_list(sort=True)
+
+    def neighbour_list(self) -> NeighbourList:
+        self._maybe_rebuild()
+        return self.nl
+
+    # -- one step --------------------------------------------------------------------------
+    def gravity(self, t: float) -> np.ndarray:
+        return np.array(self.config.gravity) * physics.gravity_scale(t, self.config.gravity_ramp_time)
+
+    def evaluate_rates(self, t: float) -> None:
+        """One force evaluation at the current state (fills the workspace rates)."""
+        g = self.gravity(t)
+        for fn in self.rate_functions:
+            fn(self.particles, self.config, self.nl, self.ws, g, self.damping, self.stats)
+        self.stats["force_evals"] += 1
+
+    def step(self) -> None:
+        P, ws, cfg = self.particles, self.ws, self.config
+        dt = cfg.dt
+        self._maybe_rebuild()
+        integrator.save_state(P.x, P.v, P.rho, P.stress, ws.x_n, ws.v_n, ws.rho_n, ws.stress_n)
+        self.evaluate_rates(self.t)
+        amax = integrator.max_norm(ws.dv, P.kind)
+        if not math.isfinite(amax):
+            raise integrator.SimulationError(f"acceleration became NaN/inf at step {self.step_count}")
+        if amax > 0:
+            integrator.check_cfl(dt, {"force": cfg.cfl_force * math.sqrt(cfg.h / amax)},
+                                 self.step_count, "run stopped")
+        integrator.advance(ws.x_n, ws.v_n, ws.rho_n, ws.stress_n, ws.v_n, ws.dv, ws.drho, ws.dstress,
+                           P.kind, 0.5 * dt, P.x, P.v, P.rho, P.stress)
+        self.evaluate_rates(self.t + 0.5 * dt)
+        integrator.advance(ws.x_n, ws.v_n, ws.rho_n, ws.stress_n, P.v, ws.dv, ws.drho, ws.dstress,
+                           P.kind, dt, P.x, P.v, P.rho, P.stress)
+        self.step_count += 1
+        self.t += dt
+        self._after_step()
+
+    def _after_step(self) -> None:
+        P, cfg = self.particles, self.config
+        step = self.step_count
+        if self.use_shepard and cfg.density_reinit_every and step % cfg.density_reinit_every == 0:
+            self._maybe_rebuild()
+            physics.shepard_density_filter(P, cfg, self.nl, self.ws)
+        bad = integrator.count_nonfinite(P.x, P.v, P.rho)
+        if bad:
+            raise integrator.SimulationError(f"{bad} particles have NaN/inf position, velocity or density "
+                                             f"after step {step} (t = {self.t:.6g} s)")
+        first, count = _wrap_and_count_outside(P.x, P.kind, self._lo, self._hi, self._periodic)
+        if count:
+            raise integrator.SimulationError(
+                f"{count} particles left the domain at step {step} (t = {self.t:.6g} s); first: id "
+                f"{P.ids[first]} ({KIND_NAMES[int(P.kind[first])]}) at {P.x[first].tolist()}")
+        vmax = integrator.max_norm(P.v, P.kind)
+        integrator.check_cfl(cfg.dt, {"acoustic": cfg.cfl_acoustic * cfg.h / (self.wave_speed + vmax)},
+                             step, "run stopped")
+
+    # -- runs ------------------------------------------------------------------------------
+    def run(self, steps: int, *, callback=None, every: int = 0, snapshots: "io.SnapshotSeries | None" = None,
+            snapshot_every: int = 0, checkpoint=None, checkpoint_every: int = 0, progress: bool = False,
+            label: str = "sph") -> None:
+        """Advance ``steps`` steps; ``callback(sim)`` every ``every`` steps (and after the last)."""
+        if not (isinstance(steps, (int, np.integer)) and steps >= 0):
+            raise ValueError(f"parameter 'steps' must be an integer >= 0 (got {steps!r})")
+        t_wall = time.perf_counter()
+        last_print = t_wall
+        for k in range(1, steps + 1):
+            self.step()
+            if snapshots is not None and snapshot_every and self.step_count % snapshot_every == 0:
+                self.write_snapshot(snapshots)
+            if checkpoint is not None and checkpoint_every and self.step_count % checkpoint_every == 0:
+                self.save_checkpoint(checkpoint)
+            if callback is not None and ((every and k % every == 0) or k == steps):
+                callback(self)
+            now = time.perf_counter()
+            if progress and (now - last_print > 5.0 or k == steps):
+                last_print = now
+                rate = k / (now - t_wall)
+                eta = (steps - k) / rate if rate > 0 else float("nan")
+                self.log(f"[{label}] step {k}/{steps} ({100.0 * k / steps:5.1f}%) t = {self.t:.4g} s, "
+                         f"{rate:.1f} steps/s, ETA {eta:.0f} s")
+        if progress and self.use_gradient:
+            self.log(f"[{label}] gradient-correction fallbacks (particle-evaluations with a near-singular "
+                     f"matrix): {self.stats['fallbacks']}")
+
+    def fields(self) -> dict:
+        """Output fields per particle, in id order."""
+        P = self.particles
+        order = np.argsort(P.ids)
+        out = {"id": P.ids[order], "kind": P.kind[order], "velocity": P.v[order], "density": P.rho[order],
+               "pressure": self.ws.p[order], "displacement": (P.x - P.x0)[order]}
+        if np.any(P.kind == SOIL):
+            out["stress"] = P.stress[order]
+        return out
+
+    def write_snapshot(self, series: "io.SnapshotSeries"):
+        P = self.particles
+        order = np.argsort(P.ids)
+        f = self.fields()
+        data = {k: v for k, v in f.items() if k != "id"}
+        data["id"] = f["id"]
+        if "stress" in data:
+            s = data.pop("stress")
+            data.update({"sxx": s[:, 0], "syy": s[:, 1], "sxy": s[:, 2], "szz": s[:, 3]})
+        return series.write(self.step_count, self.t, P.x[order], data)
+
+    # -- checkpoints -----------------------------------------------------------------------
+    def save_checkpoint(self, path) -> None:
+        arrays = {f"p_{k}": v for k, v in self.particles.arrays().items()}
+        if self.x_build is not None:
+            arrays["x_build"] = self.x_build
+        meta = {"step": self.step_count, "t": self.t, "damping": self.damping, "stats": self.stats,
+                "config": self.config.to_dict()}
+        io.save_checkpoint(path, arrays, meta)
+
+    @classmethod
+    def from_checkpoint(cls, path, config: SPHConfig | None = None, **kwargs) -> "Simulation":
+        arrays, meta = io.load_checkpoint(path)
+        cfg = config if config is not None else SPHConfig.from_dict(meta["config"])
+        P = Particles(**{k[2:]: v for k, v in arrays.items() if k.startswith("p_")})
+        sim = cls(P, cfg, **kwargs)
+        sim.step_count = int(meta["step"])
+        sim.t = float(meta["t"])
+        sim.damping = float(meta["damping"])
+        sim.stats.update(meta["stats"])
+        if "x_build" in arrays:
+            sim.x_build = arrays["x_build"]
+        return sim
