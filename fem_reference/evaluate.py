@@ -44,7 +44,7 @@ def probe_matrices(basis, x: np.ndarray):
     vals, dxs, dys, cols = [], [], [], []
     for k in range(basis.Nbfun):
         phi = basis.elem.gbasis(basis.mapping, X, k, tind=c)[0]
-        vals.append(phi.value[:, 0])
+        vals.append(np.asarray(phi)[:, 0])
         dxs.append(phi.grad[0][:, 0])
         dys.append(phi.grad[1][:, 0])
         cols.append(basis.element_dofs[k, c])
