@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field, fields
 from .correction import CORRECTIONS
 
 SLIPS = ("no_slip", "free_slip")
+MOMENTUM_CORRECTIONS = ("compatible", "symmetric", "particle", "off")
 
 
 def _require(cond: bool, name: str, allowed: str, value) -> None:
@@ -52,6 +53,7 @@ class SPHConfig:
     damping: float = 0.0           # velocity damping coefficient c_d [1/s] (settling only)
     gravity_ramp_time: float = 0.0  # Adami et al. (2012) smooth ramp of g over this time
     skin: float = 0.1              # Verlet skin as a fraction of the support 2h
+    momentum_correction: str = "compatible"  # compatible | symmetric | particle | off (water.py)
     det_min: float = 1e-2          # gradient-correction guard: det(A) below -> no correction
     cfl_acoustic: float = 0.25     # dt <= C h / (c + |v|max)   (Monaghan 1992)
     cfl_viscous: float = 0.125     # dt <= C h^2 / nu           (Morris et al. 1997)
@@ -71,6 +73,8 @@ class SPHConfig:
             v = getattr(self, name)
             _require(_finite(v) and 0 < v <= 1, name, "in (0, 1]", v)
         _require(self.correction in CORRECTIONS, "correction", "one of " + ", ".join(CORRECTIONS), self.correction)
+        _require(self.momentum_correction in MOMENTUM_CORRECTIONS, "momentum_correction",
+                 "one of " + ", ".join(MOMENTUM_CORRECTIONS), self.momentum_correction)
         _require(self.wall_slip in SLIPS, "wall_slip", "one of " + ", ".join(SLIPS), self.wall_slip)
         _require(isinstance(self.density_reinit_every, int) and self.density_reinit_every >= 0,
                  "density_reinit_every", "an integer >= 0 (0 = off)", self.density_reinit_every)

@@ -40,6 +40,13 @@ def add_body_force(dv, v, kind, layer, g, damping):
                 dv[i, a] = 0.0
 
 
+def momentum_mode(cfg, use_gradient):
+    """0: plain, 1: compatible, 2: pair-averaged, 3: particle-wise (water.water_momentum)."""
+    if not use_gradient or cfg.momentum_correction == "off":
+        return 0
+    return {"compatible": 1, "symmetric": 2, "particle": 3}[cfg.momentum_correction]
+
+
 def water_rates(P, cfg, nl, ws, g, damping, stats):
     """Fill ws.dv and ws.drho for the water layer (and the wall fields it needs)."""
     start, index = nl.start, nl.index
@@ -59,7 +66,7 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
     if cfg.viscosity > 0.0:
         water.viscous_stress(ws.grad_v, P.kind, WATER, WALL, cfg.viscosity, ws.tau)
     water.water_momentum(P.x, P.v, P.m, P.rho, ws.p, ws.tau, P.kind, start, index, h, box, per, WATER,
-                         WATER_AND_WALL, ws.L, use_gradient, P.rho0, cfg.c0, cfg.alpha, cfg.beta, ws.dv)
+                         WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), P.rho0, cfg.c0, cfg.alpha, cfg.beta, ws.dv)
     add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
 
 

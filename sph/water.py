@@ -108,6 +108,8 @@ def water_momentum(x, v, m, rho, p, tau, kind, start, index, h, box, periodic, l
             continue
         d = np.empty(dim)
         g = np.empty(dim)
+        gi = np.empty(dim)
+        gj = np.empty(dim)
         acc = np.zeros(dim)
         ri2 = 1.0 / (rho[i] * rho[i])
         ci = tait_sound_speed(rho[i], rho0[i], c0)
@@ -119,15 +121,26 @@ def water_momentum(x, v, m, rho, p, tau, kind, start, index, h, box, periodic, l
             f = grad_factor(np.sqrt(r2), h, ad)
             if f == 0.0:
                 continue
-            if use_correction:
-                for a in range(dim):
-                    s = 0.0
-                    for b in range(dim):
-                        s += 0.5 * (L[i, a, b] + L[j, a, b]) * d[b]
-                    g[a] = f * s
-            else:
-                for a in range(dim):
-                    g[a] = f * d[a]
+            # gi: gradient on particle i's side of the pair, gj: on j's side (see module doc)
+            for a in range(dim):
+                si = 0.0
+                sj = 0.0
+                for b in range(dim):
+                    si += L[i, a, b] * d[b]
+                    sj += L[j, a, b] * d[b]
+                if use_correction == 0:
+                    gi[a] = f * d[a]
+                    gj[a] = f * d[a]
+                elif use_correction == 1:   # compatible (Bonet & Lok 1999)
+                    gi[a] = f * si
+                    gj[a] = f * sj
+                elif use_correction == 2:   # pair-averaged
+                    gi[a] = 0.5 * f * (si + sj)
+                    gj[a] = gi[a]
+                else:                       # particle-wise, not conservative
+                    gi[a] = f * si
+                    gj[a] = f * si
+                g[a] = 0.5 * (gi[a] + gj[a])
             rj2 = 1.0 / (rho[j] * rho[j])
             # Monaghan (1992) artificial viscosity, active for approaching pairs only.
             vr = 0.0
@@ -138,11 +151,12 @@ def water_momentum(x, v, m, rho, p, tau, kind, start, index, h, box, periodic, l
                 mu_ij = h * vr / (r2 + eta2)
                 cij = 0.5 * (ci + tait_sound_speed(rho[j], rho0[j], c0))
                 pi_ij = (-alpha * cij * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
-            iso = -(p[i] * ri2 + p[j] * rj2) - pi_ij
+            pi_ = p[i] * ri2
+            pj_ = p[j] * rj2
             for a in range(dim):
-                s = iso * g[a]
+                s = -pi_ * gi[a] - pj_ * gj[a] - pi_ij * g[a]
                 for b in range(dim):
-                    s += (tau[i, a, b] * ri2 + tau[j, a, b] * rj2) * g[b]
+                    s += tau[i, a, b] * ri2 * gi[b] + tau[j, a, b] * rj2 * gj[b]
                 acc[a] += m[j] * s
         for a in range(dim):
             dv[i, a] = acc[a]
