@@ -175,3 +175,21 @@ def test_default_dike_solution_outputs(tmp_path):
     for k in ("displacement", "sxx", "syy", "sxy", "szz", "p", "syy_eff"):
         assert k in m.point_data
     assert np.nanmax(m.point_data["p"]) == pytest.approx(GW * g.river_level, rel=1e-9)
+
+
+def test_fem_checks_rows_and_profiles(tmp_path):
+    from verification.cases.fem_checks import run
+    from verification.results import COLUMNS as METRIC_COLUMNS
+
+    rows = run(quick=True, out_dir=tmp_path)
+    assert all(set(r) == set(METRIC_COLUMNS) for r in rows)
+    by = {(r["case"], r["quantity"], r["section"], r["metric"]): r["value"] for r in rows}
+    assert by[("fem_plain_layer", "syy_dry", "", "max_rel_err")] < 1e-10
+    assert by[("fem_plain_layer", "syy_eff_wt", "", "max_rel_err")] < 1e-10
+    assert by[("fem_terzaghi", "p", "", "max_abs_err_p")] < 0.005
+    for case in ("dike_dry", "dike_groundwater"):
+        for sec in "123":
+            assert by[(case, "stress", sec, "mesh_rel_change")] < 1e-3
+        assert by[(case, "default_mesh", "", "solve_s")] > 0
+        assert (tmp_path / f"{case}_fem_sections.csv").exists()
+    assert not (tmp_path / "metrics.csv").exists()
