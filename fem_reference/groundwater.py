@@ -105,6 +105,8 @@ class GroundwaterSolution:
     water_table: object
     water_density: float = 1000.0
     g: float = G_DEFAULT
+    total_s: float = 0.0  # mesh + assembly + solve, set by fem_reference.dike.solve_dike
+    n_dofs: int = 0
 
     @property
     def mesh(self):
