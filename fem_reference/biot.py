@@ -132,7 +132,7 @@ class BiotSolver:
         self.G = (asm(gravity_flux_form, self.pb, kappa=pr.kappa, gamma_w=pr.gamma_w)
                   if pr.gravity else np.zeros(self.pb.N))
         self.f = self._load()
-        self.nu_ = self.ub.N
+        self.n_u = self.ub.N
         self.Du = constrained_dofs(self.ub, pr.fixed, pr.rollers)
         self.Dp = np.unique(np.concatenate(
             [self.pb.get_dofs(mesh.boundaries[n]).all() for n in pr.drained]))
@@ -161,7 +161,7 @@ class BiotSolver:
 
     def _factor(self, dt, drained):
         A = self._matrix(dt)
-        D = np.concatenate([self.Du, self.nu_ + self.Dp]) if drained else self.Du
+        D = np.concatenate([self.Du, self.n_u + self.Dp]) if drained else self.Du
         I = np.setdiff1d(np.arange(A.shape[0]), D)
         return {"A": A, "D": D, "I": I, "lu": splu(A[I][:, I].tocsc())}
 
@@ -181,14 +181,14 @@ class BiotSolver:
         fac = self._factor(0.0, drained=False)
         rhs = np.concatenate([self.f, np.zeros(self.pb.N)])
         x = self._solve(fac, rhs, self._dirichlet(False))
-        return BiotState(0.0, x[:self.nu_], x[self.nu_:])
+        return BiotState(0.0, x[:self.n_u], x[self.n_u:])
 
     def step(self, s: BiotState) -> BiotState:
         """One backward-Euler step of ``dt`` (the factorisation is reused)."""
         S = self.problem.storage
         rhs = np.concatenate([self.f, -self.B.T @ s.u - S * (self.M @ s.p) - self.dt * self.G])
         x = self._solve(self._lu, rhs, self._dirichlet(True))
-        return BiotState(s.t + self.dt, x[:self.nu_], x[self.nu_:])
+        return BiotState(s.t + self.dt, x[:self.n_u], x[self.n_u:])
 
     def run(self, state: BiotState, n_steps: int, callback: Callable | None = None):
         for _ in range(int(n_steps)):
@@ -205,8 +205,8 @@ class BiotSolver:
         p[~np.isin(np.arange(n), self.Dp)] = 0.0
         H = self.H.tocsr()
         p[I] = splu(H[I][:, I].tocsc()).solve(self.G[I] - H[I][:, self.Dp] @ p[self.Dp])
-        Iu = np.setdiff1d(np.arange(self.nu_), self.Du)
-        u = np.zeros(self.nu_)
+        Iu = np.setdiff1d(np.arange(self.n_u), self.Du)
+        u = np.zeros(self.n_u)
         K = self.K.tocsr()
         u[Iu] = splu(K[Iu][:, Iu].tocsc()).solve((self.f + self.B @ p)[Iu])
         return BiotState(np.inf, u, p)
