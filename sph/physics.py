@@ -65,8 +65,9 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
                                            WATER, WALL, WATER_AND_WALL, ws.L, use_gradient, ws.drho, ws.grad_v)
     if cfg.viscosity > 0.0:
         water.viscous_stress(ws.grad_v, P.kind, WATER, WALL, cfg.viscosity, ws.tau)
-    water.water_momentum(P.x, P.v, P.m, P.rho, ws.p, ws.tau, P.kind, start, index, h, box, per, WATER,
-                         WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), P.rho0, cfg.c0, cfg.alpha, cfg.beta, ws.dv)
+    water.water_momentum(P.x, P.v, ws.v_ext, P.m, P.rho, ws.p, P.kind, start, index, h, box, per, WATER,
+                         WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), P.rho0, cfg.c0, cfg.alpha,
+                         cfg.beta, cfg.viscosity, ws.dv)
     add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
 
 

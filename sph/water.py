@@ -6,7 +6,12 @@
   (p from eq. 8 is zero at the free surface; the constant p0 of eq. 9 is left out because in
   the symmetric momentum sum a uniform background pressure pushes free-surface particles out)
 - Momentum (7):  dv_i/dt = sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2 - Pi_ij I) . grad~ W_ij + g
-  with Monaghan's artificial viscosity Pi_ij (Monaghan 1992).
+  with Monaghan's artificial viscosity Pi_ij (Monaghan 1992). The divergence of the viscous
+  part of (9), mu lap(v) + mu/3 grad(div v), is discretised as Morris et al. (1997) do for
+  mu lap(v) (div v ~ 0 in weakly compressible flow): nesting two SPH first derivatives
+  (strain rate, then stress divergence) cannot see the even/odd particle mode, which a
+  Poiseuille test showed growing to 25% of u_max. The strain rate (10) and stress (9) are
+  still computed (output, and the soil skeleton uses the same strain rate).
 
 grad~ is grad W with the kernel gradient correction when it is switched on: L_i grad_i W_ij
 in continuity and strain rate (exact velocity gradient of linear fields), and the pair-
@@ -97,8 +102,8 @@ def viscous_stress(grad_v, kind, layer, wall_kind, mu, tau):
 
 
 @njit(parallel=True, cache=True)
-def water_momentum(x, v, m, rho, p, tau, kind, start, index, h, box, periodic, layer,
-                   neighbour_kinds, L, use_correction, rho0, c0, alpha, beta, dv):
+def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic, layer,
+                   neighbour_kinds, L, use_correction, rho0, c0, alpha, beta, mu, dv):
     """dv_i/dt of eq. (7) without body forces, for particles of ``layer``."""
     n, dim = x.shape
     ad = kernel_factor(h, dim)
@@ -153,10 +158,10 @@ def water_momentum(x, v, m, rho, p, tau, kind, start, index, h, box, periodic, l
                 pi_ij = (-alpha * cij * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
             pi_ = p[i] * ri2
             pj_ = p[j] * rj2
+            # Viscous force, Morris et al. (1997): 2 mu (x_ij . grad W) / (rho_i rho_j (r^2 + eta^2)) v~_ij
+            visc = 2.0 * mu * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
             for a in range(dim):
-                s = -pi_ * gi[a] - pj_ * gj[a] - pi_ij * g[a]
-                for b in range(dim):
-                    s += tau[i, a, b] * ri2 * gi[b] + tau[j, a, b] * rj2 * gj[b]
+                s = -pi_ * gi[a] - pj_ * gj[a] - pi_ij * g[a] + visc * (v_ext[i, a] - v_ext[j, a])
                 acc[a] += m[j] * s
         for a in range(dim):
             dv[i, a] = acc[a]

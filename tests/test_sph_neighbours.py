@@ -1,0 +1,49 @@
+"""Cell-linked-list search equals brute force (2D, 3D, periodic, particles on cell edges)."""
+import numpy as np
+import pytest
+
+from sph.neighbours import brute_force_neighbours, build_neighbour_list, grid_for
+
+
+def _compare(x, lo, hi, radius, periodic):
+    periodic = np.asarray(periodic, dtype=np.bool_)
+    cell, ncell = grid_for(lo, hi, radius, periodic)
+    box = np.asarray(hi, float) - np.asarray(lo, float)
+    start, index = build_neighbour_list(x, np.asarray(lo, float), cell, ncell, radius, box, periodic)
+    ref = brute_force_neighbours(x, radius, box, periodic)
+    for i in range(len(x)):
+        np.testing.assert_array_equal(index[start[i]:start[i + 1]], ref[i])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_random_cloud_matches_brute_force(dim):
+    rng = np.random.default_rng(dim)
+    lo, hi = np.zeros(dim), np.ones(dim)
+    x = rng.uniform(0, 1, size=(600, dim))
+    _compare(x, lo, hi, 0.13, [False] * dim)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_particles_on_cell_edges(dim):
+    # Radius 0.1 gives cell edges at multiples of 0.1; a lattice of 0.05 puts particles on
+    # every edge and pairs at exactly the radius (excluded: strict r < radius).
+    lo, hi = np.zeros(dim), np.ones(dim)
+    axes = [np.arange(0, 1.0 + 1e-12, 0.05)] * dim
+    x = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    if dim == 3:
+        x = x[::3]
+    _compare(x, lo, hi, 0.1, [False] * dim)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_periodic_axes(dim):
+    rng = np.random.default_rng(10 + dim)
+    lo, hi = np.zeros(dim), np.ones(dim)
+    x = rng.uniform(0, 1, size=(500, dim))
+    periodic = [True] + [False] * (dim - 1)
+    _compare(x, lo, hi, 0.15, periodic)
+
+
+def test_short_periodic_axis_is_rejected():
+    with pytest.raises(ValueError, match="periodic axis too short"):
+        grid_for([0, 0], [0.2, 1], 0.1, np.array([True, False]))
