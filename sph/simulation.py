@@ -143,6 +143,7 @@ class Simulation:
             order = cell_sort_order(P.x, self._lo, self._cell, self._ncell)
             if not np.array_equal(order, np.arange(P.n)):
                 P.permute(order)
+                self.ws.permute(order)
             self.x_build = P.x.copy()
         start, index = build_neighbour_list(self.x_build, self._lo, self._cell, self._ncell, self.radius,
                                             self._box, self._periodic)
@@ -150,9 +151,10 @@ class Simulation:
         self.stats["rebuilds"] += 1
 
     def _maybe_rebuild(self) -> None:
-        if self.nl is None and self.x_build is not None:      # resumed from a checkpoint
+        if self.nl is None and self.x_build is not None:
+            # Resumed from a checkpoint: rebuild the list the saved run was using, then apply
+            # the same displacement test it would have applied.
             self._build_list(sort=False)
-            return
         if self.nl is None or _max_displacement(self.particles.x, self.x_build, self._box, self._periodic) \
                 > 0.5 * SUPPORT * self.config.h * self.config.skin:
             self._build_list(sort=True)

@@ -1,7 +1,7 @@
 """Preallocated per-stage arrays, so nothing is allocated inside the time loop."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -33,3 +33,10 @@ class Workspace:
                    drho=np.zeros(n), dstress=np.zeros((n, 4)), rho_tmp=np.zeros(n),
                    x_n=np.zeros((n, dim)), v_n=np.zeros((n, dim)), rho_n=np.zeros(n),
                    stress_n=np.zeros((n, 4)))
+
+    def permute(self, order: np.ndarray) -> None:
+        """Follow the particles when they are re-ordered: rows not recomputed every stage
+        (the identity L of wall particles) must stay with their particle."""
+        for f in fields(self):
+            a = getattr(self, f.name)
+            a[...] = a[order]
