@@ -1,0 +1,419 @@
+"""3D dam break against Martin & Moyce (1952), uncorrected and corrected SPH (model.md 5.1).
+
+Set-up
+------
+- Water column of base width ``L = 0.1 m`` (x) and height ``H = n2 L`` (z) against the back
+  wall x = 0, spanning the tank's width ``W = L`` (y). The tank is periodic in y by default
+  (``side_walls=False``): the column spans the whole width, as in the experiment, and the flow
+  is the two-dimensional collapse Martin & Moyce measured, without the no-slip side-wall
+  layers that at ~20 particles across would take a sizeable share of the section (set
+  ``side_walls=True`` for fixed side walls). Floor, back wall and a far wall at x = ``length``
+  are fixed wall particles (3 layers, Takeda/Morris/Adami as in sph/boundary.py).
+- Spacing ``dx = L / resolution``; particles on cell centres (``sph.particles.lattice``).
+  ``resolution = 21`` (default) gives 21 x 21 x 42 = 18,522 water particles for n2 = 2
+  (the paper's 18,081 = 21 x 21 x 41 is a node lattice of L/20; ours is the nearest cell-centred
+  lattice with W = L), and 9,261 for n2 = 1.
+- Density initialised hydrostatically from eq. (8), velocity zero, rho = 1000 kg/m^3,
+  mu = 0.001 Pa s, dt = 1e-4 s, 3000 steps (0.3 s), as the paper.
+- Sound speed: the Simulation refuses dt > 0.25 h / (c0 + v_max). With h = 1.3 dx = 6.19 mm
+  and dt = 1e-4 s that limit is c0 + v_max <= 15.5 m/s, less than the usual 10 sqrt(2 g H)
+  (19.8 m/s for n2 = 2). So c0 = min(10 U, 0.25 h / dt - 2 U), U = sqrt(2 g H), i.e. the
+  largest c0 the fixed dt allows while leaving room for particle speeds up to 2 U (the Ritter
+  front speed is 2 sqrt(g H) = 1.41 U): c0 = 11.5 m/s (5.8 U) for n2 = 2, 12.7 m/s for n2 = 1.
+  Density variations scale like (v/c0)^2 <= 3 % there.
+
+Measures
+--------
+- Front position X(t): the largest x + dx/2 among water particles whose centre lies within two
+  spacings of the floor (z < 2 dx) and that are not isolated, i.e. that have at least
+  ``MIN_FRONT_NEIGHBOURS`` = 4 other water particles within 1.5 dx (droplets and single
+  particles running ahead of the sheet are ignored). The dx/2 makes X = L at t = 0 (the edge of
+  the front particles' volume). Z = X / L, T = n t sqrt(g / L) (= t sqrt(2 g / L) for n2 = 2).
+- Residual height eta(t) at the back wall: the largest z + dx/2 among non-isolated water
+  particles within two spacings of the back wall (x < 2 dx); H = eta / (n2 L),
+  tau = t sqrt(g / L).
+- Metrics against the data, the experiment linearly interpolated at the model's output times
+  within the range the data cover (no extrapolation, no time shift):
+  ``mean_abs_dZ`` and ``max_abs_dZ`` over T <= 3, ``mean_abs_dH`` over the data's tau range,
+  ``order_measure`` = coefficient of variation (std/mean) of the nearest-neighbour distance of
+  the water particles at the last step (0 on the initial lattice; larger = less ordered).
+"""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from sph import io
+from sph.config import SPHConfig
+from sph.eos import tait_density
+from sph.particles import WALL, WATER, Particles, lattice
+from sph.simulation import Simulation
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+MODEL_NAMES = {"none": "sph_uncorrected", "both": "sph_corrected"}
+MIN_FRONT_NEIGHBOURS = 4
+L_DEFAULT = 0.1
+G = 9.81
+RHO0 = 1000.0
+MU = 1.0e-3
+DT = 1.0e-4
+STEPS = 3000
+LAYERS = 3
+
+
+# --------------------------------------------------------------------------------------- data
+def read_experiment(name: str, n2: int):
+    """Columns of ``verification/data/martin_moyce_1952_<name>.csv`` for one n2 (comments '#')."""
+    path = DATA_DIR / f"martin_moyce_1952_{name}.csv"
+    with open(path) as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    head, body = rows[0], [r for r in rows[1:] if r]
+    a = np.array([[float(c) for c in r] for r in body])
+    a = a[a[:, 0] == n2]
+    return {head[k]: a[:, k] for k in range(1, len(head))}
+
+
+def experiment_front(n2: int):
+    d = read_experiment("front", n2)
+    return d["T"], d["Z"]
+
+
+def experiment_height(n2: int):
+    d = read_experiment("height", n2)
+    return d["tau"], d["H"]
+
+
+def compare(t_model, y_model, t_exp, y_exp, t_max=None):
+    """|model - experiment| at the model's times inside the data's range (and t <= t_max)."""
+    t_model, y_model = np.asarray(t_model), np.asarray(y_model)
+    hi = t_exp.max() if t_max is None else min(t_exp.max(), t_max)
+    sel = (t_model >= t_exp.min()) & (t_model <= hi)
+    if not sel.any():
+        return np.array([])
+    return np.abs(y_model[sel] - np.interp(t_model[sel], t_exp, y_exp))
+
+
+# ------------------------------------------------------------------------------------- set-up
+def sound_speed(n2: int, dx: float, L: float = L_DEFAULT, dt: float = DT, h_factor: float = 1.3):
+    """Largest c0 <= 10 U the fixed dt allows with room for speeds up to 2 U (module doc)."""
+    U = math.sqrt(2 * G * n2 * L)
+    c_cfl = 0.25 * h_factor * dx / dt - 2.0 * U
+    return min(10.0 * U, c_cfl), U
+
+
+def dam_break_particles(n2=2, resolution=21, L=L_DEFAULT, width=None, length=None, side_walls=False,
+                        c0=None, layers=LAYERS):
+    """Particles, domain and geometry of the collapsing column (module doc).
+
+    Returns (particles, domain_lo, domain_hi, periodic, info).
+    """
+    dx = L / resolution
+    H = n2 * L
+    W = width if width is not None else L
+    ny = int(round(W / dx))
+    W = ny * dx
+    length = length if length is not None else 8.0 * L
+    nlen = int(round(length / dx))
+    length = nlen * dx
+    c0 = c0 if c0 is not None else sound_speed(n2, dx, L)[0]
+    p0 = RHO0 * c0 ** 2 / 7.0
+    water = lattice([0.0, 0.0, 0.0], [L, W, H], dx)
+    t = layers * dx
+    wall_top = H + 2 * dx            # back wall a little above the column
+    far_top = 0.5 * H                # the front never gets there
+    if side_walls:
+        y_lo, y_hi = -t, W + t
+    else:
+        y_lo, y_hi = 0.0, W
+    # Wall lattice: every cell centre in the region below/behind/in front of the tank.
+    pts = lattice([-t, y_lo, -t], [length + t, y_hi, wall_top], dx)
+    xx, yy, zz = pts[:, 0], pts[:, 1], pts[:, 2]
+    in_fluid_region = (xx > 0) & (xx < length) & (zz > 0) & (yy > 0) & (yy < W)
+    keep = ~in_fluid_region & ~((xx > length) & (zz > far_top))
+    if side_walls:
+        # side walls full height only near the column, lower further on (the sheet is thin)
+        side = (yy < 0) | (yy > W)
+        keep &= ~(side & (xx > 3 * L) & (zz > 0.6 * H))
+    walls = pts[keep]
+    # Outward normal: direction of the nearest box face beyond which the particle lies.
+    lo = np.array([0.0, 0.0 if side_walls else -np.inf, 0.0])
+    hi = np.array([length, W if side_walls else np.inf, np.inf])
+    below = np.maximum(lo - walls, 0.0)
+    above = np.maximum(walls - hi, 0.0)
+    below[~np.isfinite(below)] = 0.0
+    above[~np.isfinite(above)] = 0.0
+    depth = np.where(below > above, -below, above)
+    normal = np.zeros_like(walls)
+    nz = np.linalg.norm(depth, axis=1) > 0
+    normal[nz] = depth[nz] / np.linalg.norm(depth[nz], axis=1)[:, None]
+    z = water[:, 2]
+    rho_w = np.array([tait_density(RHO0 * G * (H - zz_), RHO0, p0) for zz_ in z])
+    x = np.vstack([water, walls])
+    n_w, n_b = len(water), len(walls)
+    kind = np.r_[np.full(n_w, WATER), np.full(n_b, WALL)].astype(np.int8)
+    P = Particles(x=x, v=np.zeros_like(x), rho=np.r_[rho_w, np.full(n_b, RHO0)],
+                  m=np.full(n_w + n_b, RHO0 * dx ** 3), kind=kind, rho0=np.full(n_w + n_b, RHO0),
+                  normal=np.vstack([np.zeros_like(water), normal]))
+    margin = (layers + 1) * dx
+    if side_walls:
+        domain_lo = (-margin, -margin, -margin)
+        domain_hi = (length + margin, W + margin, 2.5 * H)
+        periodic = (False, False, False)
+    else:
+        domain_lo = (-margin, 0.0, -margin)
+        domain_hi = (length + margin, W, 2.5 * H)
+        periodic = (False, True, False)
+    info = dict(dx=dx, L=L, H=H, W=W, length=length, c0=c0, n_water=n_w, n_wall=n_b, n2=n2,
+                resolution=resolution, side_walls=side_walls)
+    return P, domain_lo, domain_hi, periodic, info
+
+
+def make_config(info, domain_lo, domain_hi, periodic, correction):
+    return SPHConfig(dim=3, dx=info["dx"], dt=DT, domain_lo=domain_lo, domain_hi=domain_hi, h_factor=1.3,
+                     c0=info["c0"], rho_water=RHO0, viscosity=MU, gravity=(0.0, 0.0, -G), alpha=0.02,
+                     correction=correction, density_reinit_every=20, wall_slip="no_slip", periodic=periodic)
+
+
+# ----------------------------------------------------------------------------------- measures
+def _non_isolated(pts, dx, box=None):
+    if len(pts) == 0:
+        return np.zeros(0, dtype=bool)
+    tree = cKDTree(pts, boxsize=box)
+    counts = np.array([len(c) for c in tree.query_ball_point(pts, 1.5 * dx)]) - 1
+    return counts >= MIN_FRONT_NEIGHBOURS
+
+
+def _periodic_box(x, info):
+    """(shifted points, boxsize) for cKDTree: periodic in y unless there are side walls."""
+    if info["side_walls"]:
+        return x, None
+    big = 1e3
+    shifted = x.copy()
+    shifted[:, 0] += 1.0
+    shifted[:, 2] += 1.0
+    shifted[:, 1] = np.mod(shifted[:, 1], info["W"])
+    return shifted, np.array([big, info["W"], big])
+
+
+def front_and_height(xw, info):
+    """(X, eta): front position and residual height at the back wall (module doc)."""
+    dx = info["dx"]
+    xs, box = _periodic_box(xw, info)
+    near_floor = xw[:, 2] < 2 * dx
+    ok = _non_isolated(xs[near_floor], dx, box)
+    X = float(xw[near_floor][ok, 0].max() + 0.5 * dx) if ok.any() else float("nan")
+    near_back = xw[:, 0] < 2 * dx
+    ok = _non_isolated(xs[near_back], dx, box)
+    eta = float(xw[near_back][ok, 2].max() + 0.5 * dx) if ok.any() else 0.0
+    return X, eta
+
+
+def order_measure(xw, info):
+    """Coefficient of variation of the nearest-neighbour distance of the water particles."""
+    xs, box = _periodic_box(xw, info)
+    d, _ = cKDTree(xs, boxsize=box).query(xs, k=2)
+    nn = d[:, 1]
+    return float(nn.std() / nn.mean())
+
+
+# ---------------------------------------------------------------------------------------- run
+@dataclass
+class DamBreakResult:
+    n2: int
+    correction: str
+    resolution: int
+    dx: float
+    c0: float
+    n_water: int
+    n_wall: int
+    steps: int
+    t: np.ndarray                 # output times [s]
+    X: np.ndarray                 # front position [m]
+    eta: np.ndarray               # residual height at the back wall [m]
+    order: np.ndarray             # order measure at the output times
+    T: np.ndarray                 # n t sqrt(g/L)
+    Z: np.ndarray                 # X / L
+    tau: np.ndarray               # t sqrt(g/L)
+    Hn: np.ndarray                # eta / (n2 L)
+    mean_abs_dZ: float
+    max_abs_dZ: float
+    mean_abs_dH: float
+    order_measure: float          # at the last step
+    mass_change: float            # relative change of the total water mass
+    max_outside: int              # water particles found outside the tank (floor, walls) at output times
+    wall_s: float
+    particle_steps_per_s: float
+    configs: dict = field(default_factory=dict)   # step -> dict(x, p) of the water particles
+    out_dir: str = ""
+
+    @property
+    def case(self):
+        return f"dam_break_3d_n2_{self.n2}"
+
+    @property
+    def model(self):
+        return MODEL_NAMES.get(self.correction, f"sph_{self.correction}")
+
+
+def _outside_tank(xw, info):
+    """Water particles below the floor, behind the back wall, beyond the far wall (or side walls)."""
+    bad = (xw[:, 2] < 0) | (xw[:, 0] < 0) | (xw[:, 0] > info["length"])
+    if info["side_walls"]:
+        bad |= (xw[:, 1] < 0) | (xw[:, 1] > info["W"])
+    return int(bad.sum())
+
+
+def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=STEPS, log=print,
+                  every=20, snapshot_every=500, config_steps=(2000, 3000), side_walls=False,
+                  length=None, progress=True) -> DamBreakResult:
+    """One dam-break run; writes time series CSV, VTU/PVD snapshots and configurations to out_dir."""
+    log = log or (lambda *_: None)
+    P, lo, hi, per, info = dam_break_particles(n2=n2, resolution=resolution, side_walls=side_walls,
+                                               length=length)
+    cfg = make_config(info, lo, hi, per, correction)
+    label = f"dam_break n2={n2} res={resolution} {correction}"
+    log(f"[{label}] {info['n_water']} water + {info['n_wall']} wall particles, dx = {info['dx']:.5g} m, "
+        f"c0 = {info['c0']:.4g} m/s, dt = {cfg.dt:g} s, acoustic limit at rest "
+        f"{cfg.cfl_acoustic * cfg.h / cfg.c0:.4g} s")
+    sim = Simulation(P, cfg, log=log)
+    L = info["L"]
+    n = math.sqrt(n2)
+    water0 = P.kind == WATER
+    mass0 = P.m[water0].sum()
+    out = Path(out_dir) if out_dir is not None else None
+    series = io.SnapshotSeries(out / "vtu") if (out is not None and snapshot_every) else None
+    rec = {"t": [], "X": [], "eta": [], "order": [], "outside": []}
+    configs = {}
+
+    def sample(s):
+        Pw = s.particles
+        w = Pw.kind == WATER
+        xw = Pw.x[w]
+        X, eta = front_and_height(xw, info)
+        rec["t"].append(s.t)
+        rec["X"].append(X)
+        rec["eta"].append(eta)
+        rec["order"].append(order_measure(xw, info))
+        rec["outside"].append(_outside_tank(xw, info))
+        if s.step_count in config_steps:
+            order = np.argsort(Pw.ids[w])
+            configs[s.step_count] = {"x": xw[order].copy(), "p": s.ws.p[w][order].copy()}
+
+    sample(sim)
+    if series is not None:
+        sim.write_snapshot(series)
+    t0 = time.perf_counter()
+    sim.run(steps, callback=sample, every=every, snapshots=series, snapshot_every=snapshot_every,
+            progress=progress, label=label)
+    wall_s = time.perf_counter() - t0
+    t = np.array(rec["t"])
+    X = np.array(rec["X"])
+    eta = np.array(rec["eta"])
+    T = n * t * math.sqrt(G / L)
+    tau = t * math.sqrt(G / L)
+    Z = X / L
+    Hn = eta / (n2 * L)
+    Te, Ze = experiment_front(n2)
+    te, He = experiment_height(n2)
+    dZ = compare(T, Z, Te, Ze, t_max=3.0)
+    dH = compare(tau, Hn, te, He)
+    Pf = sim.particles
+    mass1 = Pf.m[Pf.kind == WATER].sum()
+    res = DamBreakResult(
+        n2=n2, correction=correction, resolution=resolution, dx=info["dx"], c0=info["c0"],
+        n_water=info["n_water"], n_wall=info["n_wall"], steps=steps, t=t, X=X, eta=eta,
+        order=np.array(rec["order"]), T=T, Z=Z, tau=tau, Hn=Hn,
+        mean_abs_dZ=float(dZ.mean()) if dZ.size else float("nan"),
+        max_abs_dZ=float(dZ.max()) if dZ.size else float("nan"),
+        mean_abs_dH=float(dH.mean()) if dH.size else float("nan"),
+        order_measure=float(rec["order"][-1]), mass_change=float((mass1 - mass0) / mass0),
+        max_outside=int(max(rec["outside"])), wall_s=wall_s,
+        particle_steps_per_s=Pf.n * steps / wall_s if wall_s > 0 else float("nan"),
+        configs=configs, out_dir=str(out) if out is not None else "")
+    log(f"[{label}] done in {wall_s:.1f} s ({res.particle_steps_per_s:.3g} particle-steps/s): "
+        f"mean|dZ| = {res.mean_abs_dZ:.3f}, max|dZ| = {res.max_abs_dZ:.3f} (T <= 3), "
+        f"mean|dH| = {res.mean_abs_dH:.3f}, order = {res.order_measure:.3f}")
+    if out is not None:
+        write_outputs(res, out)
+    return res
+
+
+def write_outputs(res: DamBreakResult, out: Path) -> None:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "time_series.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        f.write(f"# dam break n2={res.n2} correction={res.correction} resolution={res.resolution} "
+                f"dx={res.dx:.6g} m c0={res.c0:.6g} m/s n_water={res.n_water}\n")
+        w.writerow(["t_s", "X_m", "eta_m", "T", "Z", "tau", "H", "order_cv_nn"])
+        for k in range(len(res.t)):
+            w.writerow([f"{res.t[k]:.6g}", f"{res.X[k]:.6g}", f"{res.eta[k]:.6g}", f"{res.T[k]:.6g}",
+                        f"{res.Z[k]:.6g}", f"{res.tau[k]:.6g}", f"{res.Hn[k]:.6g}", f"{res.order[k]:.6g}"])
+    for step, c in res.configs.items():
+        np.savez_compressed(out / f"config_{step:05d}.npz", x=c["x"], p=c["p"])
+    from verification.results import write_json
+    summary = {k: getattr(res, k) for k in SCALARS}
+    summary.update(t=res.t.tolist(), X=res.X.tolist(), eta=res.eta.tolist(), order=res.order.tolist())
+    write_json(out / "result.json", summary)
+
+
+SCALARS = ("n2", "correction", "resolution", "dx", "c0", "n_water", "n_wall", "steps", "mean_abs_dZ",
+           "max_abs_dZ", "mean_abs_dH", "order_measure", "mass_change", "max_outside", "wall_s",
+           "particle_steps_per_s", "out_dir")
+
+
+def load_result(out) -> DamBreakResult:
+    """A DamBreakResult back from the result.json and config_*.npz that ``write_outputs`` wrote."""
+    import json
+    out = Path(out)
+    d = json.loads((out / "result.json").read_text())
+    t, X, eta = (np.array(d.pop(k)) for k in ("t", "X", "eta"))
+    order = np.array(d.pop("order"))
+    n2 = int(d["n2"])
+    configs = {}
+    for f in sorted(out.glob("config_*.npz")):
+        with np.load(f) as z:
+            configs[int(f.stem.split("_")[1])] = {"x": z["x"], "p": z["p"]}
+    return DamBreakResult(t=t, X=X, eta=eta, order=order, T=math.sqrt(n2) * t * math.sqrt(G / L_DEFAULT),
+                          Z=X / L_DEFAULT, tau=t * math.sqrt(G / L_DEFAULT), Hn=eta / (n2 * L_DEFAULT),
+                          configs=configs, **d)
+
+
+def metrics_rows(results):
+    from verification.results import metric_row
+    rows = []
+    for r in results:
+        rows += [metric_row(r.case, r.model, "mean_abs_dZ", r.mean_abs_dZ, "-", "front"),
+                 metric_row(r.case, r.model, "max_abs_dZ", r.max_abs_dZ, "-", "front"),
+                 metric_row(r.case, r.model, "mean_abs_dH", r.mean_abs_dH, "-", "height"),
+                 metric_row(r.case, r.model, "order_measure", r.order_measure, "-", "nn_distance_cv"),
+                 metric_row(r.case, r.model, "n_water", r.n_water, "-"),
+                 metric_row(r.case, r.model, "wall_s", r.wall_s, "s"),
+                 metric_row(r.case, r.model, "particle_steps_per_s", r.particle_steps_per_s, "1/s")]
+    return rows
+
+
+QUICK_RESOLUTION = 10
+
+
+def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "both")):
+    """Both columns x both models; figures; metrics rows (case dam_break_3d_n2_<n2>)."""
+    out_dir = Path(out_dir)
+    res = QUICK_RESOLUTION if quick else 21
+    results = []
+    for n2 in n2s:
+        for corr in corrections:
+            results.append(run_dam_break(n2=n2, resolution=res, correction=corr,
+                                         out_dir=out_dir / f"dam_break_n2_{n2}_{MODEL_NAMES[corr]}", log=log))
+    try:
+        from verification.figures_dam_break import make_figures
+        make_figures(results, out_dir)
+    except Exception as e:  # figures must never lose the numbers
+        log(f"[dam_break] figures failed: {e!r}")
+    return metrics_rows(results)
