@@ -1,0 +1,96 @@
+"""Soil-water interaction of the two layers: pore pressure on the skeleton and Darcy drag
+(paper eqs. 3, 4, 16, 17).
+
+Pore pressure. Pore-water particles carry the partial density rho_bar_f = n rho_f (eq. 3) and
+the water core's pressure ``ws.p`` (eq. 8 on rho_bar / rho_bar_0) is the partial stress of the
+layer, sigma_f = -ws.p I = -n p_f I (eq. 3 with eq. 9 scaled by n): at rest the water layer's
+momentum -grad(ws.p)/(n rho_f) + g = 0 gives ws.p = n rho_f g depth, i.e. p_f = ws.p / n.
+p_f is interpolated onto soil particles from their water neighbours,
+
+    p_f(x_i) = sum_w V_w p_f,w W_iw / sum_w V_w W_iw       (Shepard, eq. 20: correction on)
+    p_f(x_i) = sum_w V_w p_f,w W_iw                         (eq. 1: correction off)
+
+and enters the skeleton's total stress sigma_s = sigma' - (1 - n) p_f I (eq. 4).
+
+Drag (eqs. 16-17), equal and opposite, with the kernel W (not its gradient):
+
+    on water i:  R_i = sum_{j in soil} V_j n_j^2 rho_w g / k (v_j - v_i) W_ij,  dv_i += R_i / rho_i
+    on soil i:   R_i = sum_{j in water} V_j n_i^2 rho_w g / k (v_j - v_i) W_ij, dv_i += R_i / rho_i
+
+n is the soil particle's porosity in both, so the pair forces V_i R_ij and V_j R_ji cancel.
+The factor n^2 rho_w g / k is the paper's; with Darcy's q = n (v_f - v_s) = k i it is the exact
+seepage force n gamma_w i per unit volume, so k is the hydraulic conductivity and
+c_v = k M / gamma_w holds (Terzaghi).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import kernel_factor, w_value
+from .neighbours import displacement
+
+
+@njit(parallel=True, cache=True)
+def pore_pressure_at_soil(x, m, rho, p, porosity, kind, start, index, h, box, periodic,
+                          soil_kind, water_kind, normalise, out):
+    """p_f at soil particles (0 where no water neighbour); other rows untouched."""
+    n, dim = x.shape
+    ad = kernel_factor(h, dim)
+    for i in prange(n):
+        if kind[i] != soil_kind:
+            continue
+        d = np.empty(dim)
+        num = 0.0
+        den = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != water_kind:
+                continue
+            w = w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
+            vol = m[j] / rho[j]
+            num += vol * p[j] / porosity[j] * w
+            den += vol * w
+        if normalise:
+            out[i] = num / den if den > 0.0 else 0.0
+        else:
+            out[i] = num
+
+
+@njit(parallel=True, cache=True)
+def darcy_drag(x, v, m, rho, porosity, kind, start, index, h, box, periodic, water_kind, soil_kind,
+               c_drag, out):
+    """Drag acceleration of eqs. (16)-(17) on water and soil particles; c_drag = rho_w g / k."""
+    n, dim = x.shape
+    ad = kernel_factor(h, dim)
+    for i in prange(n):
+        for a in range(dim):
+            out[i, a] = 0.0
+        if kind[i] == water_kind:
+            other = soil_kind
+        elif kind[i] == soil_kind:
+            other = water_kind
+        else:
+            continue
+        d = np.empty(dim)
+        acc = np.zeros(dim)
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] != other:
+                continue
+            w = w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
+            if w == 0.0:
+                continue
+            nn = porosity[j] if kind[i] == water_kind else porosity[i]
+            c = m[j] / rho[j] * nn * nn * c_drag * w
+            for a in range(dim):
+                acc[a] += c * (v[j, a] - v[i, a])
+        for a in range(dim):
+            out[i, a] = acc[a] / rho[i]
+
+
+def drag_force_totals(P, drag):
+    """(total drag force on water, on soil) per unit thickness: they sum to zero (eqs. 16-17)."""
+    w = P.kind == 0
+    s = P.kind == 1
+    return (P.m[w, None] * drag[w]).sum(axis=0), (P.m[s, None] * drag[s]).sum(axis=0)

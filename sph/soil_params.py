@@ -1,0 +1,93 @@
+"""Material and numerical parameters of the soil skeleton and the soil-water coupling.
+
+Validated once when built: every bad value raises ``ValueError`` naming the parameter and its
+allowed range (porosity in (0, 1), k > 0, E > 0, -1 < nu < 0.5, ...), before any compilation
+or stepping.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+
+def _require(cond: bool, name: str, allowed: str, value) -> None:
+    if not cond:
+        raise ValueError(f"soil parameter '{name}' must be {allowed} (got {value!r})")
+
+
+def _finite(x) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+@dataclass(frozen=True)
+class SoilParams:
+    """Elastic plane-strain skeleton (paper eqs. 12-15) and Darcy coupling (eqs. 16-17).
+
+    Units: E in Pa, densities kg/m^3, k in m/s (hydraulic conductivity).
+
+    ``art_eps``/``art_n``: artificial stress of Monaghan (2000) and Gray, Monaghan & Swift (2001),
+    who use eps = 0.3 and n = 4 for elastic solids; ``art_eps = 0`` switches it off.
+    ``alpha``/``beta``: Monaghan (1992) artificial viscosity of the skeleton, with the p-wave
+    speed as the signal speed (Bui et al. 2008 use small values of this order).
+    """
+
+    E: float = 10e6
+    nu: float = 0.25
+    rho_s: float = 2644.0          # grain density (paper Table 1: 2.644 g/cm^3)
+    porosity: float = 0.4
+    k: float = 1e-4                # hydraulic conductivity [m/s]
+    art_eps: float = 0.3
+    art_n: float = 4.0
+    alpha: float = 0.1
+    beta: float = 0.0
+
+    def __post_init__(self):
+        _require(_finite(self.E) and self.E > 0, "E", "a finite number > 0 (Young's modulus, Pa)", self.E)
+        _require(_finite(self.nu) and -1.0 < self.nu < 0.5, "nu", "in (-1, 0.5) (Poisson's ratio)", self.nu)
+        _require(_finite(self.rho_s) and self.rho_s > 0, "rho_s", "a finite number > 0 (grain density)", self.rho_s)
+        _require(_finite(self.porosity) and 0.0 < self.porosity < 1.0, "porosity", "in (0, 1)", self.porosity)
+        _require(_finite(self.k) and self.k > 0, "k", "a finite number > 0 (hydraulic conductivity, m/s)", self.k)
+        for name in ("art_eps", "art_n", "alpha", "beta"):
+            v = getattr(self, name)
+            _require(_finite(v) and v >= 0, name, "a finite number >= 0", v)
+
+    # -- derived constants -----------------------------------------------------------------
+    @property
+    def rho_bar(self) -> float:
+        """Partial density of the skeleton (1 - n) rho_s, eq. (4)."""
+        return (1.0 - self.porosity) * self.rho_s
+
+    @property
+    def lam(self) -> float:
+        return self.nu * self.E / ((1.0 + self.nu) * (1.0 - 2.0 * self.nu))
+
+    @property
+    def G(self) -> float:
+        return self.E / (2.0 * (1.0 + self.nu))
+
+    @property
+    def K(self) -> float:
+        """Bulk modulus (3D), lambda + 2 G / 3."""
+        return self.lam + 2.0 * self.G / 3.0
+
+    @property
+    def M(self) -> float:
+        """Constrained (oedometric) modulus E (1 - nu) / ((1 + nu)(1 - 2 nu))."""
+        return self.lam + 2.0 * self.G
+
+    @property
+    def K0(self) -> float:
+        return self.nu / (1.0 - self.nu)
+
+    @property
+    def c_p(self) -> float:
+        """P-wave speed sqrt(M / rho_bar) of the skeleton (CFL and artificial viscosity)."""
+        return math.sqrt(self.M / self.rho_bar)
+
+    def replace(self, **changes) -> "SoilParams":
+        d = asdict(self)
+        d.update(changes)
+        return SoilParams(**d)
