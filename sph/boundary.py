@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .eos import tait_density
+from .eos import tait_density, tait_sound_speed
 from .kernels import kernel_factor, w_value
 from .neighbours import displacement
 
@@ -30,7 +30,7 @@ FREE_SLIP = 1
 @njit(parallel=True, cache=True)
 def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, periodic,
                            wall_kind, water_kind, gravity, rho0_wall, p0, slip,
-                           p_wall_out, rho_out, v_ext):
+                           p_wall_out, rho_out, v_ext, c_out, c0):
     """Fill p, rho (in place for walls) and v_ext of wall particles from water neighbours.
 
     Non-wall particles get v_ext = v. A wall particle without water neighbours keeps
@@ -80,3 +80,4 @@ def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, per
                 v_ext[i, a] = v[i, a]
         p_wall_out[i] = pw
         rho_out[i] = tait_density(pw, rho0_wall[i], p0)
+        c_out[i] = tait_sound_speed(rho_out[i], rho0_wall[i], c0)

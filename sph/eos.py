@@ -15,7 +15,9 @@ GAMMA = 7.0
 @njit(cache=True, inline="always")
 def tait_pressure(rho, rho0, p0):
     """Pressure of eq. (8); compression positive."""
-    return p0 * ((rho / rho0) ** GAMMA - 1.0)
+    r = rho / rho0
+    r2 = r * r
+    return p0 * (r2 * r2 * r2 * r - 1.0)   # (rho/rho0)^7 by multiplication: pow is slow
 
 
 @njit(cache=True, inline="always")
@@ -30,12 +32,14 @@ def tait_density(p, rho0, p0):
 @njit(cache=True, inline="always")
 def tait_sound_speed(rho, rho0, c0):
     """c = c0 (rho / rho0)^3, from c^2 = dp/drho."""
-    return c0 * (rho / rho0) ** 3
+    r = rho / rho0
+    return c0 * r * r * r
 
 
 @njit(parallel=True, cache=True)
-def pressure_from_density(rho, rho0, p0, kind, water_kind, p):
-    """p_i = eq. (8) for every particle of ``water_kind`` (others untouched)."""
+def pressure_from_density(rho, rho0, p0, c0, kind, water_kind, p, c):
+    """p_i = eq. (8) and the sound speed c_i for particles of ``water_kind`` (others untouched)."""
     for i in prange(rho.shape[0]):
         if kind[i] == water_kind:
             p[i] = tait_pressure(rho[i], rho0[i], p0)
+            c[i] = tait_sound_speed(rho[i], rho0[i], c0)

@@ -4,7 +4,9 @@ Cells have the size of the list radius (kernel support 2h plus a Verlet skin), s
 neighbour of a particle lies in its own or one of the 3^d adjacent cells: the search is O(N).
 The result is a compressed neighbour list (CSR): the neighbours of particle i are
 ``index[start[i]:start[i + 1]]``, in a fixed order (cells scanned in a fixed order, particles
-within a cell in index order), so every sum over neighbours is deterministic.
+within a cell in index order), so every sum over neighbours is deterministic. Pairs of two
+particles of a skipped kind (walls) are not listed, and cells holding only such particles are
+not even visited from a particle of that kind.
 
 Periodic axes use the minimum-image convention (``displacement``); such an axis needs at least
 three cells so that no cell is visited twice.
@@ -13,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+
+from .vec import pair_vector
 
 
 @njit(cache=True, inline="always")
@@ -66,55 +70,66 @@ def _cell_lists(keys, ncells):
 
 
 @njit(cache=True, inline="always")
-def _cell_of(key, ncell, dim, coords):
-    for a in range(dim):
-        coords[a] = key % ncell[a]
-        key //= ncell[a]
+def _wrap_cell(c, n, periodic):
+    """Cell index along one axis, wrapped on a periodic axis; -1 if off the grid."""
+    if c < 0 or c >= n:
+        if periodic:
+            return c % n
+        return -1
+    return c
 
 
 @njit(cache=True)
-def _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, out, write):
+def _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind,
+          out, write):
     """Visit the 3^d cells around particle i; count (write < 0) or store its neighbours."""
     dim = x.shape[1]
-    coords = np.empty(dim, dtype=np.int64)
-    nb = np.empty(dim, dtype=np.int64)
-    d = np.empty(dim)
-    _cell_of(keys[i], ncell, dim, coords)
+    key = keys[i]
+    cx = key % ncell[0]
+    cy = (key // ncell[0]) % ncell[1]
+    cz = key // (ncell[0] * ncell[1]) if dim == 3 else 0
+    nz = 3 if dim == 3 else 1
+    skip_self_kind = kind[i] == skip_kind
     count = 0
-    noff = 3 ** dim
-    for off in range(noff):
-        rem = off
-        key = 0
-        stride = 1
-        ok = True
-        for a in range(dim):
-            c = coords[a] + (rem % 3) - 1
-            rem //= 3
-            if c < 0 or c >= ncell[a]:
-                if periodic[a]:
-                    c = c % ncell[a]
-                else:
-                    ok = False
-                    break
-            nb[a] = c
-            key += c * stride
-            stride *= ncell[a]
-        if not ok:
-            continue
-        for p in range(cell_start[key], cell_start[key + 1]):
-            j = cell_particles[p]
-            if j == i:
+    for oz in range(nz):
+        if dim == 3:
+            kz = _wrap_cell(cz + oz - 1, ncell[2], periodic[2])
+            if kz < 0:
                 continue
-            if displacement(x, i, j, box, periodic, d) < radius2:
-                if write >= 0:
-                    out[write + count] = j
-                count += 1
+        else:
+            kz = 0
+        for oy in range(3):
+            ky = _wrap_cell(cy + oy - 1, ncell[1], periodic[1])
+            if ky < 0:
+                continue
+            for ox in range(3):
+                kx = _wrap_cell(cx + ox - 1, ncell[0], periodic[0])
+                if kx < 0:
+                    continue
+                c = kx + ncell[0] * (ky + ncell[1] * kz)
+                if skip_self_kind and not cell_useful[c]:
+                    continue
+                for p in range(cell_start[c], cell_start[c + 1]):
+                    j = cell_particles[p]
+                    if j == i:
+                        continue
+                    if skip_self_kind and kind[j] == skip_kind:
+                        continue
+                    dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+                    if r2 < radius2:
+                        if write >= 0:
+                            out[write + count] = j
+                        count += 1
     return count
 
 
 @njit(parallel=True, cache=True)
-def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic):
-    """CSR neighbour list of all pairs closer than ``radius`` (self excluded)."""
+def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic, kind, skip_kind):
+    """CSR neighbour list of all pairs closer than ``radius`` (self excluded).
+
+    Pairs of two particles of ``kind == skip_kind`` are left out (wall-wall pairs carry no
+    physics); pass skip_kind = -1 to keep every pair.
+    """
     n = x.shape[0]
     ncells = 1
     for a in range(ncell.shape[0]):
@@ -122,20 +137,22 @@ def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic):
     keys = cell_keys(x, lo, cell, ncell)
     cell_start, cell_particles = _cell_lists(keys, ncells)
     radius2 = radius * radius
+    cell_useful = np.zeros(ncells, dtype=np.bool_)
+    for i in range(n):
+        if kind[i] != skip_kind:
+            cell_useful[keys[i]] = True
     counts = np.empty(n, dtype=np.int64)
     dummy = np.empty(1, dtype=np.int64)
     for i in prange(n):
-        counts[i] = _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, dummy, -1)
+        counts[i] = _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind, dummy, -1)
     start = np.empty(n + 1, dtype=np.int64)
     start[0] = 0
     for i in range(n):
         start[i + 1] = start[i] + counts[i]
     index = np.empty(start[n], dtype=np.int64)
     for i in prange(n):
-        _scan(i, x, keys, cell_start, cell_particles, ncell, radius2, box, periodic, index, start[i])
+        _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind, index, start[i])
     # Sort each particle's neighbours by index: the order then does not depend on cell layout.
-    for i in prange(n):
-        index[start[i]:start[i + 1]] = np.sort(index[start[i]:start[i + 1]])
     return start, index
 
 

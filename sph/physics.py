@@ -3,8 +3,8 @@
 Order within a stage (water layer):
  1. pressure of water particles from eq. (8);
  2. wall particles: pressure, density and velocity extrapolated from the water (boundary.py);
- 3. gradient-correction matrices L_i (correction.py), if switched on;
- 4. continuity (eq. 6) and velocity gradient (eq. 10), viscous stress (eq. 9);
+ 3. in one pass: gradient-correction matrices L_i (eq. 21, if switched on), continuity
+    (eq. 6) and velocity gradient (eq. 10);
  5. momentum (eq. 7), then body force (gravity, optionally ramped) and velocity damping.
 """
 from __future__ import annotations
@@ -19,6 +19,15 @@ from .particles import SOIL, WALL, WATER
 
 # neighbour masks indexed by kind (WATER, SOIL, WALL)
 WATER_AND_WALL = np.array([True, False, True])
+
+
+@njit(cache=True)
+def count_fallbacks(regular, kind, layer):
+    c = 0
+    for i in range(kind.shape[0]):
+        if kind[i] == layer and not regular[i]:
+            c += 1
+    return c
 
 
 def gravity_scale(t: float, ramp_time: float) -> float:
@@ -52,21 +61,18 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
     start, index = nl.start, nl.index
     h, box, per = cfg.h, nl.box, nl.periodic
     use_shepard, use_gradient = correction.correction_flags(cfg.correction)
-    eos.pressure_from_density(P.rho, P.rho0, cfg.p0, P.kind, WATER, ws.p)
+    eos.pressure_from_density(P.rho, P.rho0, cfg.p0, cfg.c0, P.kind, WATER, ws.p, ws.c)
     boundary.extrapolate_wall_water(P.x, P.v, P.rho, ws.p, P.kind, P.normal, start, index, h, box, per,
                                     WALL, WATER, g, P.rho0, cfg.p0,
                                     boundary.NO_SLIP if cfg.wall_slip == "no_slip" else boundary.FREE_SLIP,
-                                    ws.p, P.rho, ws.v_ext)
+                                    ws.p, P.rho, ws.v_ext, ws.c, cfg.c0)
+    water.continuity_and_velocity_gradient(P.x, P.v, P.m, P.rho, P.kind, start, index, h, box, per,
+                                           WATER, WATER_AND_WALL, use_gradient, cfg.det_min,
+                                           ws.L, ws.regular, ws.drho, False, ws.grad_v)
     if use_gradient:
-        correction.correction_matrices(P.x, P.m, P.rho, P.kind, start, index, h, box, per,
-                                       WATER, WATER_AND_WALL, cfg.det_min, ws.L, ws.regular)
-        stats["fallbacks"] += int(np.count_nonzero(~ws.regular[P.kind == WATER]))
-    water.continuity_and_velocity_gradient(P.x, P.v, ws.v_ext, P.m, P.rho, P.kind, start, index, h, box, per,
-                                           WATER, WALL, WATER_AND_WALL, ws.L, use_gradient, ws.drho, ws.grad_v)
-    if cfg.viscosity > 0.0:
-        water.viscous_stress(ws.grad_v, P.kind, WATER, WALL, cfg.viscosity, ws.tau)
+        stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, WATER)
     water.water_momentum(P.x, P.v, ws.v_ext, P.m, P.rho, ws.p, P.kind, start, index, h, box, per, WATER,
-                         WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), P.rho0, cfg.c0, cfg.alpha,
+                         WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), ws.c, cfg.alpha,
                          cfg.beta, cfg.viscosity, ws.dv)
     add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
 

@@ -146,7 +146,7 @@ class Simulation:
                 self.ws.permute(order)
             self.x_build = P.x.copy()
         start, index = build_neighbour_list(self.x_build, self._lo, self._cell, self._ncell, self.radius,
-                                            self._box, self._periodic)
+                                            self._box, self._periodic, P.kind, WALL)
         self.nl = NeighbourList(start, index, self._box, self._periodic)
         self.stats["rebuilds"] += 1
 

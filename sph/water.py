@@ -24,63 +24,97 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .eos import tait_sound_speed
+from .correction import invert_correction_matrix
 from .kernels import grad_factor, kernel_factor
 from .neighbours import displacement
+from .vec import load3, matvec, pair_vector
 
 
 @njit(parallel=True, cache=True)
-def continuity_and_velocity_gradient(x, v, v_ext, m, rho, kind, start, index, h, box, periodic,
-                                     layer, wall_kind, neighbour_kinds, L, use_correction,
-                                     drho, grad_v):
-    """drho (eq. 6) for ``layer`` particles; grad_v for ``layer`` and wall particles.
+def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, periodic,
+                                     layer, neighbour_kinds, use_correction, det_min,
+                                     L, regular, drho, want_grad_v, grad_v):
+    """Correction matrix L_i (eq. 21, when on), drho (eq. 6) and grad v (eq. 10) in one pass.
 
-    Wall particles get the (uncorrected) gradient of the extrapolated velocity field, so the
-    viscous stress on the wall side of a pair is that of the continued flow (Morris 1997).
+    L_i only needs particle i's own neighbours, so it is built in the same loop as the
+    uncorrected sums and applied afterwards: sum_j (..) (x) L_i grad W = (sum_j (..) (x) grad W) L_i^T.
     """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
     for i in prange(n):
-        own = kind[i] == layer
-        if not own and kind[i] != wall_kind:
+        if kind[i] != layer:
             continue
-        d = np.empty(dim)
-        Gm = np.zeros((dim, dim))   # sum m_j (v_j - v_i) (x) grad W   (continuity)
-        Gv = np.zeros((dim, dim))   # sum V_j (v~_j - v~_i) (x) grad W (strain rate)
+        # A = sum V_j grad W (x) (x_j - x_i) (symmetric), G = sum V_j (v_j - v_i) (x) grad W,
+        # and the continuity sum C = sum m_j (v_j - v_i) (x) grad W (only C is needed with m_j).
+        axx = axy = axz = ayy = ayz = azz = 0.0
+        gxx = gxy = gxz = gyx = gyy = gyz = gzx = gzy = gzz = 0.0
+        cxx = cxy = cxz = cyx = cyy = cyz = czx = czy = czz = 0.0
+        vix, viy, viz = load3(v, i, dim)
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if not neighbour_kinds[kind[j]]:
                 continue
-            r = np.sqrt(displacement(x, i, j, box, periodic, d))
-            f = grad_factor(r, h, ad)
+            dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+            f = grad_factor(np.sqrt(r2), h, ad)
             if f == 0.0:
                 continue
-            vol = m[j] / rho[j]
-            for a in range(dim):
-                dvm = v[j, a] - v[i, a]
-                dvv = v_ext[j, a] - v_ext[i, a]
-                for b in range(dim):
-                    gb = f * d[b]
-                    Gm[a, b] += m[j] * dvm * gb
-                    Gv[a, b] += vol * dvv * gb
-        if own and use_correction:
+            mj = m[j]
+            vol = mj / rho[j]
+            wx, wy, wz = f * dx, f * dy, f * dz     # grad_i W_ij
+            vjx, vjy, vjz = load3(v, j, dim)
+            ux, uy, uz = vjx - vix, vjy - viy, vjz - viz
+            axx -= vol * wx * dx
+            axy -= vol * wx * dy
+            axz -= vol * wx * dz
+            ayy -= vol * wy * dy
+            ayz -= vol * wy * dz
+            azz -= vol * wz * dz
+            if want_grad_v:
+                gxx += vol * ux * wx
+                gxy += vol * ux * wy
+                gxz += vol * ux * wz
+                gyx += vol * uy * wx
+                gyy += vol * uy * wy
+                gyz += vol * uy * wz
+                gzx += vol * uz * wx
+                gzy += vol * uz * wy
+                gzz += vol * uz * wz
+            cxx += mj * ux * wx
+            cxy += mj * ux * wy
+            cxz += mj * ux * wz
+            cyx += mj * uy * wx
+            cyy += mj * uy * wy
+            cyz += mj * uy * wz
+            czx += mj * uz * wx
+            czy += mj * uz * wy
+            czz += mj * uz * wz
+        G = ((gxx, gxy, gxz), (gyx, gyy, gyz), (gzx, gzy, gzz))
+        C = ((cxx, cxy, cxz), (cyx, cyy, cyz), (czx, czy, czz))
+        if use_correction:
+            Li = L[i]
+            if dim == 3:
+                A = np.array(((axx, axy, axz), (axy, ayy, ayz), (axz, ayz, azz)))
+            else:
+                A = np.array(((axx, axy), (axy, ayy)))
+            regular[i] = invert_correction_matrix(A, dim, det_min, Li)
             s = 0.0
             for a in range(dim):
                 for b in range(dim):
-                    acc = 0.0
-                    for c in range(dim):
-                        acc += Gv[a, c] * L[i, b, c]
-                    grad_v[i, a, b] = acc
-                    s += Gm[a, b] * L[i, a, b]
+                    s += C[a][b] * Li[a, b]
+                    if want_grad_v:
+                        acc = 0.0
+                        for k in range(dim):
+                            acc += G[a][k] * Li[b, k]
+                        grad_v[i, a, b] = acc
             drho[i] = -s
         else:
             s = 0.0
             for a in range(dim):
-                s += Gm[a, a]
-                for b in range(dim):
-                    grad_v[i, a, b] = Gv[a, b]
-            if own:
-                drho[i] = -s
+                s += C[a][a]
+                if want_grad_v:
+                    for b in range(dim):
+                        grad_v[i, a, b] = G[a][b]
+            drho[i] = -s
 
 
 @njit(parallel=True, cache=True)
@@ -103,65 +137,67 @@ def viscous_stress(grad_v, kind, layer, wall_kind, mu, tau):
 
 @njit(parallel=True, cache=True)
 def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic, layer,
-                   neighbour_kinds, L, use_correction, rho0, c0, alpha, beta, mu, dv):
-    """dv_i/dt of eq. (7) without body forces, for particles of ``layer``."""
+                   neighbour_kinds, L, use_correction, c, alpha, beta, mu, dv):
+    """dv_i/dt of eq. (7) without body forces, for particles of ``layer``.
+
+    use_correction: 0 plain grad W; 1 compatible (L_i on i's side, L_j on j's side; Bonet &
+    Lok 1999); 2 pair-averaged (L_i + L_j)/2; 3 particle-wise L_i (not conservative).
+    """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
     eta2 = 0.01 * h * h
     for i in prange(n):
         if kind[i] != layer:
             continue
-        d = np.empty(dim)
-        g = np.empty(dim)
-        gi = np.empty(dim)
-        gj = np.empty(dim)
-        acc = np.zeros(dim)
-        ri2 = 1.0 / (rho[i] * rho[i])
-        ci = tait_sound_speed(rho[i], rho0[i], c0)
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        rhoi = rho[i]
+        pi_ = p[i] / (rhoi * rhoi)
+        vix, viy, viz = load3(v, i, dim)
+        eix, eiy, eiz = load3(v_ext, i, dim)
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if not neighbour_kinds[kind[j]]:
                 continue
-            r2 = displacement(x, i, j, box, periodic, d)
+            dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
             f = grad_factor(np.sqrt(r2), h, ad)
             if f == 0.0:
                 continue
-            # gi: gradient on particle i's side of the pair, gj: on j's side (see module doc)
-            for a in range(dim):
-                si = 0.0
-                sj = 0.0
-                for b in range(dim):
-                    si += L[i, a, b] * d[b]
-                    sj += L[j, a, b] * d[b]
-                if use_correction == 0:
-                    gi[a] = f * d[a]
-                    gj[a] = f * d[a]
-                elif use_correction == 1:   # compatible (Bonet & Lok 1999)
-                    gi[a] = f * si
-                    gj[a] = f * sj
-                elif use_correction == 2:   # pair-averaged
-                    gi[a] = 0.5 * f * (si + sj)
-                    gj[a] = gi[a]
-                else:                       # particle-wise, not conservative
-                    gi[a] = f * si
-                    gj[a] = f * si
-                g[a] = 0.5 * (gi[a] + gj[a])
-            rj2 = 1.0 / (rho[j] * rho[j])
+            # gi: kernel gradient on particle i's side of the pair, gj: on j's side.
+            if use_correction == 0:
+                gix, giy, giz = f * dx, f * dy, f * dz
+                gjx, gjy, gjz = gix, giy, giz
+            else:
+                lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
+                if use_correction == 1:
+                    gix, giy, giz = f * lix, f * liy, f * liz
+                    gjx, gjy, gjz = f * ljx, f * ljy, f * ljz
+                elif use_correction == 2:
+                    gix, giy, giz = 0.5 * f * (lix + ljx), 0.5 * f * (liy + ljy), 0.5 * f * (liz + ljz)
+                    gjx, gjy, gjz = gix, giy, giz
+                else:
+                    gix, giy, giz = f * lix, f * liy, f * liz
+                    gjx, gjy, gjz = gix, giy, giz
+            rhoj = rho[j]
+            pj_ = p[j] / (rhoj * rhoj)
+            vjx, vjy, vjz = load3(v, j, dim)
             # Monaghan (1992) artificial viscosity, active for approaching pairs only.
-            vr = 0.0
-            for a in range(dim):
-                vr += (v[i, a] - v[j, a]) * d[a]
+            vr = (vix - vjx) * dx + (viy - vjy) * dy + (viz - vjz) * dz
             pi_ij = 0.0
             if vr < 0.0:
                 mu_ij = h * vr / (r2 + eta2)
-                cij = 0.5 * (ci + tait_sound_speed(rho[j], rho0[j], c0))
-                pi_ij = (-alpha * cij * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
-            pi_ = p[i] * ri2
-            pj_ = p[j] * rj2
+                pi_ij = (-alpha * 0.5 * (c[i] + c[j]) * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
             # Viscous force, Morris et al. (1997): 2 mu (x_ij . grad W) / (rho_i rho_j (r^2 + eta^2)) v~_ij
-            visc = 2.0 * mu * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
-            for a in range(dim):
-                s = -pi_ * gi[a] - pj_ * gj[a] - pi_ij * g[a] + visc * (v_ext[i, a] - v_ext[j, a])
-                acc[a] += m[j] * s
-        for a in range(dim):
-            dv[i, a] = acc[a]
+            visc = 2.0 * mu * f * r2 / (rhoi * rhoj * (r2 + eta2))
+            ejx, ejy, ejz = load3(v_ext, j, dim)
+            mj = m[j]
+            hav = 0.5 * pi_ij
+            ax += mj * (-pi_ * gix - pj_ * gjx - hav * (gix + gjx) + visc * (eix - ejx))
+            ay += mj * (-pi_ * giy - pj_ * gjy - hav * (giy + gjy) + visc * (eiy - ejy))
+            az += mj * (-pi_ * giz - pj_ * gjz - hav * (giz + gjz) + visc * (eiz - ejz))
+        dv[i, 0] = ax
+        dv[i, 1] = ay
+        if dim == 3:
+            dv[i, 2] = az

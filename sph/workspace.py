@@ -9,6 +9,7 @@ import numpy as np
 @dataclass
 class Workspace:
     p: np.ndarray          # water pressure (eq. 8); walls: extrapolated
+    c: np.ndarray          # sound speed c0 (rho/rho0)^3 (water; walls: c0)
     v_ext: np.ndarray      # velocity seen by the viscous term (walls: extrapolated)
     L: np.ndarray          # gradient correction matrices (identity where off)
     regular: np.ndarray    # True where L_i is a regular inverse
@@ -28,7 +29,7 @@ class Workspace:
     def allocate(cls, n: int, dim: int) -> "Workspace":
         eye = np.zeros((n, dim, dim))
         eye[:, np.arange(dim), np.arange(dim)] = 1.0
-        return cls(p=np.zeros(n), v_ext=np.zeros((n, dim)), L=eye, regular=np.ones(n, dtype=np.bool_),
+        return cls(p=np.zeros(n), c=np.zeros(n), v_ext=np.zeros((n, dim)), L=eye, regular=np.ones(n, dtype=np.bool_),
                    grad_v=np.zeros((n, dim, dim)), tau=np.zeros((n, dim, dim)), dv=np.zeros((n, dim)),
                    drho=np.zeros(n), dstress=np.zeros((n, 4)), rho_tmp=np.zeros(n),
                    x_n=np.zeros((n, dim)), v_n=np.zeros((n, dim)), rho_n=np.zeros(n),

@@ -9,10 +9,11 @@ def _compare(x, lo, hi, radius, periodic):
     periodic = np.asarray(periodic, dtype=np.bool_)
     cell, ncell = grid_for(lo, hi, radius, periodic)
     box = np.asarray(hi, float) - np.asarray(lo, float)
-    start, index = build_neighbour_list(x, np.asarray(lo, float), cell, ncell, radius, box, periodic)
+    start, index = build_neighbour_list(x, np.asarray(lo, float), cell, ncell, radius, box, periodic,
+                                        np.zeros(len(x), dtype=np.int8), -1)
     ref = brute_force_neighbours(x, radius, box, periodic)
     for i in range(len(x)):
-        np.testing.assert_array_equal(index[start[i]:start[i + 1]], ref[i])
+        np.testing.assert_array_equal(np.sort(index[start[i]:start[i + 1]]), ref[i])
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -47,3 +48,16 @@ def test_periodic_axes(dim):
 def test_short_periodic_axis_is_rejected():
     with pytest.raises(ValueError, match="periodic axis too short"):
         grid_for([0, 0], [0.2, 1], 0.1, np.array([True, False]))
+
+
+def test_wall_wall_pairs_are_skipped():
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 1, size=(400, 2))
+    kind = np.where(x[:, 0] < 0.5, 2, 0).astype(np.int8)
+    per = np.zeros(2, dtype=np.bool_)
+    cell, ncell = grid_for([0, 0], [1, 1], 0.1, per)
+    start, index = build_neighbour_list(x, np.zeros(2), cell, ncell, 0.1, np.ones(2), per, kind, 2)
+    ref = brute_force_neighbours(x, 0.1)
+    for i in range(len(x)):
+        expect = ref[i] if kind[i] != 2 else ref[i][kind[ref[i]] != 2]
+        np.testing.assert_array_equal(np.sort(index[start[i]:start[i + 1]]), expect)
