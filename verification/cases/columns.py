@@ -105,10 +105,12 @@ class ColumnResult:
 
 
 def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2, width=None,
-               nu=0.25, porosity=0.4, rho_s=2644.0, k=1e-4, ramp_periods=2.0, max_periods=30.0,
-               tol_ke=1e-6, tol_stress=2e-4, art_eps=0.3, alpha=0.1, h_factor=1.3, c0_factor=None,
+               nu=0.25, porosity=0.4, rho_s=2644.0, k=None, ramp_periods=2.0, max_periods=30.0,
+               tol_ke=1e-6, tol_stress=2e-4, art_eps=0.3, alpha=1.0, h_factor=1.3, c0_factor=None,
                case=None, log=None) -> ColumnResult:
     dx = H / resolution
+    if k is None:
+        k = 1e-3 if saturated else 1e-4   # saturated: consolidation time ~ 0.03 s at E = 10 MPa
     W = width if width is not None else max(H / 4, 8 * dx)
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, art_eps=art_eps, alpha=alpha)
     P, lo, hi = soil_column(H, W, dx, sp, saturated=saturated)
@@ -126,8 +128,15 @@ def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2,
     dt = 0.2 * h / c_sig
     # a damping that is near-critical for the slowest mode of the coupled column
     T_slow = 4 * H / min(cp, c0 / math.sqrt(porosity)) if saturated else T1
-    t_ramp = ramp_periods * T_slow
-    cfg = cfg0.replace(dt=dt, gravity_ramp_time=t_ramp)
+    # Saturated: the pore water starts hydrostatic (eq. 8 inverted, as the hydrostatic tank) and
+    # gravity is applied at once (a ramp would leave the pre-compressed water unbalanced).
+    t_ramp = 0.0 if saturated else ramp_periods * T_slow
+    cfg = cfg0.replace(dt=dt, gravity_ramp_time=t_ramp, wall_slip="free_slip" if saturated else "no_slip")
+    if saturated:
+        from sph.eos import tait_density
+        wmask = P.kind == WATER
+        P.rho[wmask] = [tait_density(porosity * RHO_W * G * (H - yy), porosity * RHO_W, cfg.p0)
+                        for yy in P.x[wmask, 1]]
     fns = [physics.water_rates, rates] if saturated else [rates]
     sim = Simulation(P, cfg, rate_functions=fns, wave_speed=c_sig, log=log or (lambda *_: None))
     m_soil0 = P.m[P.kind == SOIL].sum()
