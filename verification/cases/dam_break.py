@@ -117,6 +117,8 @@ def dam_break_particles(n2=2, resolution=21, L=L_DEFAULT, width=None, length=Non
     H = n2 * L
     W = width if width is not None else L
     ny = int(round(W / dx))
+    if not side_walls:   # a periodic axis needs three neighbour-list cells (2 h (1 + skin) each)
+        ny = max(ny, int(math.ceil(3 * 2 * 1.3 * 1.1)))
     W = ny * dx
     length = length if length is not None else 8.0 * L
     nlen = int(round(length / dx))
@@ -246,7 +248,8 @@ class DamBreakResult:
     mean_abs_dH: float
     order_measure: float          # at the last step
     mass_change: float            # relative change of the total water mass
-    max_outside: int              # water particles found outside the tank (floor, walls) at output times
+    max_outside: int              # most water particles beyond the walls' outer face (out of the tank)
+    max_penetration: float        # deepest a water particle centre got inside a wall [m] (0: never)
     wall_s: float
     particle_steps_per_s: float
     configs: dict = field(default_factory=dict)   # step -> dict(x, p) of the water particles
@@ -261,12 +264,18 @@ class DamBreakResult:
         return MODEL_NAMES.get(self.correction, f"sph_{self.correction}")
 
 
-def _outside_tank(xw, info):
-    """Water particles below the floor, behind the back wall, beyond the far wall (or side walls)."""
-    bad = (xw[:, 2] < 0) | (xw[:, 0] < 0) | (xw[:, 0] > info["length"])
+def _wall_depth(xw, info):
+    """Per water particle: how far its centre lies inside the floor/back/far (side) walls [m]."""
+    depth = np.maximum.reduce([-xw[:, 2], -xw[:, 0], xw[:, 0] - info["length"]])
     if info["side_walls"]:
-        bad |= (xw[:, 1] < 0) | (xw[:, 1] > info["W"])
-    return int(bad.sum())
+        depth = np.maximum.reduce([depth, -xw[:, 1], xw[:, 1] - info["W"]])
+    return depth
+
+
+def _outside_tank(xw, info):
+    """(particles beyond the walls' outer face, i.e. out of the tank; deepest wall penetration [m])."""
+    depth = _wall_depth(xw, info)
+    return int(np.count_nonzero(depth > LAYERS * info["dx"])), float(max(depth.max(), 0.0))
 
 
 def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=STEPS, log=print,
@@ -288,7 +297,7 @@ def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=ST
     mass0 = P.m[water0].sum()
     out = Path(out_dir) if out_dir is not None else None
     series = io.SnapshotSeries(out / "vtu") if (out is not None and snapshot_every) else None
-    rec = {"t": [], "X": [], "eta": [], "order": [], "outside": []}
+    rec = {"t": [], "X": [], "eta": [], "order": [], "outside": [], "pen": []}
     configs = {}
 
     def sample(s):
@@ -300,7 +309,9 @@ def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=ST
         rec["X"].append(X)
         rec["eta"].append(eta)
         rec["order"].append(order_measure(xw, info))
-        rec["outside"].append(_outside_tank(xw, info))
+        out_count, pen = _outside_tank(xw, info)
+        rec["outside"].append(out_count)
+        rec["pen"].append(pen)
         if s.step_count in config_steps:
             order = np.argsort(Pw.ids[w])
             configs[s.step_count] = {"x": xw[order].copy(), "p": s.ws.p[w][order].copy()}
@@ -333,12 +344,14 @@ def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=ST
         max_abs_dZ=float(dZ.max()) if dZ.size else float("nan"),
         mean_abs_dH=float(dH.mean()) if dH.size else float("nan"),
         order_measure=float(rec["order"][-1]), mass_change=float((mass1 - mass0) / mass0),
-        max_outside=int(max(rec["outside"])), wall_s=wall_s,
+        max_outside=int(max(rec["outside"])), max_penetration=float(max(rec["pen"])), wall_s=wall_s,
         particle_steps_per_s=Pf.n * steps / wall_s if wall_s > 0 else float("nan"),
         configs=configs, out_dir=str(out) if out is not None else "")
     log(f"[{label}] done in {wall_s:.1f} s ({res.particle_steps_per_s:.3g} particle-steps/s): "
         f"mean|dZ| = {res.mean_abs_dZ:.3f}, max|dZ| = {res.max_abs_dZ:.3f} (T <= 3), "
-        f"mean|dH| = {res.mean_abs_dH:.3f}, order = {res.order_measure:.3f}")
+        f"mean|dH| = {res.mean_abs_dH:.3f}, order = {res.order_measure:.3f}, mass change "
+        f"{res.mass_change:.1e}, deepest wall penetration {res.max_penetration / res.dx:.2f} dx, "
+        f"{res.max_outside} out of the tank")
     if out is not None:
         write_outputs(res, out)
     return res
@@ -364,7 +377,7 @@ def write_outputs(res: DamBreakResult, out: Path) -> None:
 
 
 SCALARS = ("n2", "correction", "resolution", "dx", "c0", "n_water", "n_wall", "steps", "mean_abs_dZ",
-           "max_abs_dZ", "mean_abs_dH", "order_measure", "mass_change", "max_outside", "wall_s",
+           "max_abs_dZ", "mean_abs_dH", "order_measure", "mass_change", "max_outside", "max_penetration", "wall_s",
            "particle_steps_per_s", "out_dir")
 
 
@@ -373,6 +386,7 @@ def load_result(out) -> DamBreakResult:
     import json
     out = Path(out)
     d = json.loads((out / "result.json").read_text())
+    d.setdefault("max_penetration", float("nan"))   # written by an earlier version
     t, X, eta = (np.array(d.pop(k)) for k in ("t", "X", "eta"))
     order = np.array(d.pop("order"))
     n2 = int(d["n2"])
@@ -393,6 +407,7 @@ def metrics_rows(results):
                  metric_row(r.case, r.model, "max_abs_dZ", r.max_abs_dZ, "-", "front"),
                  metric_row(r.case, r.model, "mean_abs_dH", r.mean_abs_dH, "-", "height"),
                  metric_row(r.case, r.model, "order_measure", r.order_measure, "-", "nn_distance_cv"),
+                 metric_row(r.case, r.model, "max_wall_penetration_dx", r.max_penetration / r.dx, "dx"),
                  metric_row(r.case, r.model, "n_water", r.n_water, "-"),
                  metric_row(r.case, r.model, "wall_s", r.wall_s, "s"),
                  metric_row(r.case, r.model, "particle_steps_per_s", r.particle_steps_per_s, "1/s")]

@@ -1,0 +1,56 @@
+"""Reduced-resolution 3D dam break (issue 4): front against Martin & Moyce, mass, containment.
+
+Resolution L/dx = 8 (1,152 water particles, 9 across the periodic width), the paper's dt = 1e-4 s,
+1,430 steps (T = t sqrt(2g/L) up to 2.0). One numba thread: on a shared 2-core machine the
+parallel kernels spend most of their time waiting for each other (measured 4-5x slower).
+
+Tolerances, from the resolution: the front X is the edge of the leading particle's volume, so it
+moves in jumps of about one spacing, dx/L = 0.125 in Z; the data lie on a 1/9 grid (half-inch
+readings). So |dZ| <= 2 dx/L at every output time with T <= 2 and a mean |dZ| <= dx/L.
+Containment: no water particle beyond a wall's outer face, and no particle centre past the
+first wall-particle layer (dx/2 inside the wall face).
+"""
+import numba
+import numpy as np
+import pytest
+
+from verification.cases.dam_break import compare, experiment_front, run_dam_break
+
+RES = 8
+STEPS = 1430
+
+
+@pytest.fixture(scope="module")
+def runs():
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return {c: run_dam_break(n2=2, resolution=RES, correction=c, out_dir=None, steps=STEPS, length=0.4,
+                                 log=None, every=10, snapshot_every=0, progress=False)
+                for c in ("none", "both")}
+    finally:
+        numba.set_num_threads(n_threads)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_front_follows_martin_moyce(runs, correction):
+    r = runs[correction]
+    tol = 1.0 / RES
+    Te, Ze = experiment_front(2)
+    dZ = compare(r.T, r.Z, Te, Ze, t_max=2.0)
+    assert dZ.size > 50
+    assert dZ.max() <= 2 * tol, f"max |dZ| = {dZ.max():.3f}"
+    assert dZ.mean() <= tol, f"mean |dZ| = {dZ.mean():.3f}"
+    assert r.Z[0] == pytest.approx(1.0)
+    assert np.all(np.diff(r.Z) > -tol)          # the front does not jump back
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_mass_conserved_and_water_stays_in_tank(runs, correction):
+    r = runs[correction]
+    assert r.mass_change == 0.0
+    assert r.n_water == 8 * 9 * 16
+    assert r.max_outside == 0
+    assert r.max_penetration < 0.5 * r.dx, f"penetration {r.max_penetration / r.dx:.2f} dx"
