@@ -81,8 +81,9 @@ def _wrap_cell(c, n, periodic):
 
 @njit(cache=True)
 def _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind,
-          out, write):
-    """Visit the 3^d cells around particle i; count (write < 0) or store its neighbours."""
+          out, write, room):
+    """Visit the 3^d cells around particle i; count its neighbours, and store them at
+    out[write:] (write >= 0) while fewer than ``room`` have been found."""
     dim = x.shape[1]
     key = keys[i]
     cx = key % ncell[0]
@@ -117,18 +118,21 @@ def _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, b
                         continue
                     dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
                     if r2 < radius2:
-                        if write >= 0:
+                        if write >= 0 and count < room:
                             out[write + count] = j
                         count += 1
     return count
 
 
 @njit(parallel=True, cache=True)
-def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic, kind, skip_kind):
+def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic, kind, skip_kind, capacity=0):
     """CSR neighbour list of all pairs closer than ``radius`` (self excluded).
 
     Pairs of two particles of ``kind == skip_kind`` are left out (wall-wall pairs carry no
-    physics); pass skip_kind = -1 to keep every pair.
+    physics); pass skip_kind = -1 to keep every pair. With ``capacity`` > 0 the search runs once
+    into a buffer of ``capacity`` slots per particle (the count and the fill are the same scan,
+    so this halves the cost); if any particle has more neighbours, it falls back to counting
+    first. Returns (start, index, largest neighbour count).
     """
     n = x.shape[0]
     ncells = 1
@@ -143,17 +147,34 @@ def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic, kind, skip_k
             cell_useful[keys[i]] = True
     counts = np.empty(n, dtype=np.int64)
     dummy = np.empty(1, dtype=np.int64)
+    if capacity > 0:
+        buf = np.empty(n * capacity, dtype=np.int64)
+        for i in prange(n):
+            counts[i] = _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic,
+                              kind, skip_kind, buf, i * capacity, capacity)
+        largest = counts.max() if n > 0 else 0
+        if largest <= capacity:
+            start = np.empty(n + 1, dtype=np.int64)
+            start[0] = 0
+            for i in range(n):
+                start[i + 1] = start[i] + counts[i]
+            index = np.empty(start[n], dtype=np.int64)
+            for i in prange(n):
+                index[start[i]:start[i + 1]] = buf[i * capacity:i * capacity + counts[i]]
+            return start, index, largest
     for i in prange(n):
-        counts[i] = _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind, dummy, -1)
+        counts[i] = _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic,
+                          kind, skip_kind, dummy, -1, 0)
     start = np.empty(n + 1, dtype=np.int64)
     start[0] = 0
     for i in range(n):
         start[i + 1] = start[i] + counts[i]
     index = np.empty(start[n], dtype=np.int64)
     for i in prange(n):
-        _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind, index, start[i])
-    # Sort each particle's neighbours by index: the order then does not depend on cell layout.
-    return start, index
+        _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic,
+              kind, skip_kind, index, start[i], start[i + 1] - start[i])
+    largest = counts.max() if n > 0 else 0
+    return start, index, largest
 
 
 def cell_sort_order(x, lo, cell, ncell):

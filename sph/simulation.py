@@ -135,6 +135,7 @@ class Simulation:
         self.ws = Workspace.allocate(particles.n, particles.dim)
         self.x_build = None
         self.nl = None
+        self._capacity = 0
 
     # -- neighbour list --------------------------------------------------------------------
     def _build_list(self, sort: bool) -> None:
@@ -145,8 +146,11 @@ class Simulation:
                 P.permute(order)
                 self.ws.permute(order)
             self.x_build = P.x.copy()
-        start, index = build_neighbour_list(self.x_build, self._lo, self._cell, self._ncell, self.radius,
-                                            self._box, self._periodic, P.kind, WALL)
+        start, index, largest = build_neighbour_list(self.x_build, self._lo, self._cell, self._ncell, self.radius,
+                                                     self._box, self._periodic, P.kind, WALL, self._capacity)
+        # Room for the next single-pass build: the largest list seen so far plus a margin.
+        # (Deterministic: it only changes how the same list is assembled.)
+        self._capacity = int(largest * 1.25) + 8
         self.nl = NeighbourList(start, index, self._box, self._periodic)
         self.stats["rebuilds"] += 1
 

@@ -24,7 +24,7 @@ def _neighbours(x, h):
     hi = x.max(axis=0) + 1e-9
     per = np.zeros(x.shape[1], dtype=np.bool_)
     cell, ncell = grid_for(lo, hi, 2 * h, per)
-    start, index = build_neighbour_list(x, lo, cell, ncell, 2 * h, hi - lo, per, np.zeros(len(x), dtype=np.int8), -1)
+    start, index, _ = build_neighbour_list(x, lo, cell, ncell, 2 * h, hi - lo, per, np.zeros(len(x), dtype=np.int8), -1)
     return start, index, hi - lo, per
 
 

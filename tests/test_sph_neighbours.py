@@ -9,7 +9,7 @@ def _compare(x, lo, hi, radius, periodic):
     periodic = np.asarray(periodic, dtype=np.bool_)
     cell, ncell = grid_for(lo, hi, radius, periodic)
     box = np.asarray(hi, float) - np.asarray(lo, float)
-    start, index = build_neighbour_list(x, np.asarray(lo, float), cell, ncell, radius, box, periodic,
+    start, index, _ = build_neighbour_list(x, np.asarray(lo, float), cell, ncell, radius, box, periodic,
                                         np.zeros(len(x), dtype=np.int8), -1)
     ref = brute_force_neighbours(x, radius, box, periodic)
     for i in range(len(x)):
@@ -56,8 +56,23 @@ def test_wall_wall_pairs_are_skipped():
     kind = np.where(x[:, 0] < 0.5, 2, 0).astype(np.int8)
     per = np.zeros(2, dtype=np.bool_)
     cell, ncell = grid_for([0, 0], [1, 1], 0.1, per)
-    start, index = build_neighbour_list(x, np.zeros(2), cell, ncell, 0.1, np.ones(2), per, kind, 2)
+    start, index, _ = build_neighbour_list(x, np.zeros(2), cell, ncell, 0.1, np.ones(2), per, kind, 2)
     ref = brute_force_neighbours(x, 0.1)
     for i in range(len(x)):
         expect = ref[i] if kind[i] != 2 else ref[i][kind[ref[i]] != 2]
         np.testing.assert_array_equal(np.sort(index[start[i]:start[i + 1]]), expect)
+
+
+@pytest.mark.parametrize("capacity", [4, 200])
+def test_single_pass_build_equals_two_pass(capacity):
+    # capacity 4 overflows (falls back to counting), 200 fits: both give the same list.
+    rng = np.random.default_rng(7)
+    x = rng.uniform(0, 1, size=(500, 3))
+    per = np.zeros(3, dtype=np.bool_)
+    kind = np.zeros(500, dtype=np.int8)
+    cell, ncell = grid_for(np.zeros(3), np.ones(3), 0.15, per)
+    a = build_neighbour_list(x, np.zeros(3), cell, ncell, 0.15, np.ones(3), per, kind, -1, 0)
+    b = build_neighbour_list(x, np.zeros(3), cell, ncell, 0.15, np.ones(3), per, kind, -1, capacity)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert a[2] == b[2] > 4
