@@ -78,9 +78,9 @@ def particles_figure(results, n2, path, steps=(2000, 3000)):
     rows = [r for r in results if any(s in r.configs for s in steps)]
     if not rows:
         return False
-    fig, axes = plt.subplots(len(rows), len(steps), figsize=(5.5 * len(steps), 2.4 * len(rows) + 0.6),
-                             squeeze=False)
-    pmax = max(float(np.percentile(c["p"], 99)) for r in rows for c in r.configs.values())
+    fig, axes = plt.subplots(len(rows), len(steps), figsize=(5.5 * len(steps), 1.5 * len(rows) + 0.8),
+                             squeeze=False, layout="constrained")
+    pmax = 1000.0 * 9.81 * n2 * 0.1      # initial hydrostatic pressure at the floor; colours clip above
     xmax = max(float(c["x"][:, 0].max()) for r in rows for c in r.configs.values())
     sc = None
     for i, r in enumerate(rows):
@@ -92,7 +92,7 @@ def particles_figure(results, n2, path, steps=(2000, 3000)):
                 continue
             order = np.argsort(c["x"][:, 1])     # back particles first
             x = c["x"][order]
-            sc = ax.scatter(x[:, 0], x[:, 2], c=c["p"][order], s=1.0, cmap="viridis", vmin=0, vmax=pmax,
+            sc = ax.scatter(x[:, 0], x[:, 2], c=c["p"][order], s=1.0, cmap="viridis", vmin=-0.25 * pmax, vmax=pmax,
                             rasterized=True)
             ax.set_aspect("equal")
             ax.set_xlim(-0.01, xmax * 1.05)
@@ -101,7 +101,7 @@ def particles_figure(results, n2, path, steps=(2000, 3000)):
             ax.set_xlabel("x [m]")
             ax.set_ylabel("z [m]")
     if sc is not None:
-        fig.colorbar(sc, ax=axes.ravel().tolist(), label="pressure [Pa]", shrink=0.8)
+        fig.colorbar(sc, ax=axes.ravel().tolist(), label="pressure [Pa] (clipped)", shrink=0.9, extend="both")
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return True
