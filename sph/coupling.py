@@ -7,8 +7,10 @@ layer, sigma_f = -ws.p I = -n p_f I (eq. 3 with eq. 9 scaled by n): at rest the 
 momentum -grad(ws.p)/(n rho_f) + g = 0 gives ws.p = n rho_f g depth, i.e. p_f = ws.p / n.
 p_f is interpolated onto soil particles from their water neighbours,
 
-    p_f(x_i) = sum_w V_w p_f,w W_iw / sum_w V_w W_iw       (Shepard, eq. 20: correction on)
-    p_f(x_i) = sum_w V_w p_f,w W_iw                         (eq. 1: correction off)
+    p_f(x_i) = sum_w V_w p_f,w W_iw / sum_w V_w W_iw       (Shepard, eq. 20)
+
+(``normalise=False`` gives the raw sum of eq. 1; soil.py always normalises: the raw sum is 30%
+low in the bottom row, where the wall particles carry no pore water.)
 
 and enters the skeleton's total stress sigma_s = sigma' - (1 - n) p_f I (eq. 4).
 

@@ -22,9 +22,10 @@
   walls of any density scale (they may also serve a pore-water layer) act as soil.
 
 The correction switch ``cfg.correction`` acts on this layer as on water: ``gradient``/``both``
-correct the strain rate, continuity and momentum; ``shepard``/``both`` Shepard-normalise the
-pore pressure interpolated onto soil particles (coupling.py). Wall extrapolation is always
-Shepard-weighted (as for the water walls).
+correct the strain rate, continuity and momentum. The pore pressure interpolated onto soil
+particles (coupling.py) and the wall extrapolation are Shepard-normalised whatever the switch:
+the raw kernel sum (eq. 1) loses up to 30% of p_f in the bottom row, next to the walls, which
+carry no pore water (measured on the saturated column at dx = H/20).
 """
 from __future__ import annotations
 
@@ -251,7 +252,7 @@ class SoilRates:
         # 1. pore pressure at soil particles (water layer's ws.p is n p_f, see coupling.py)
         if has_water:
             coupling.pore_pressure_at_soil(P.x, P.m, P.rho, ws.p, P.porosity, P.kind, start, index, h, box, per,
-                                           SOIL, WATER, use_shepard, self.pore_pressure)
+                                           SOIL, WATER, True, self.pore_pressure)
         else:
             self.pore_pressure[:] = 0.0
         # 2. total skeleton stress (eq. 4), walls extrapolated from it

@@ -110,7 +110,7 @@ def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2,
                case=None, log=None) -> ColumnResult:
     dx = H / resolution
     if k is None:
-        k = 1e-3 if saturated else 1e-4   # saturated: consolidation time ~ 0.03 s at E = 10 MPa
+        k = 1e-2 if saturated else 1e-4   # saturated: consolidation time H^2/c_v ~ 5 ms at E = 10 MPa
     W = width if width is not None else max(H / 4, 8 * dx)
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, art_eps=art_eps, alpha=alpha)
     P, lo, hi = soil_column(H, W, dx, sp, saturated=saturated)
@@ -131,7 +131,11 @@ def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2,
     # Saturated: the pore water starts hydrostatic (eq. 8 inverted, as the hydrostatic tank) and
     # gravity is applied at once (a ramp would leave the pre-compressed water unbalanced).
     t_ramp = 0.0 if saturated else ramp_periods * T_slow
-    cfg = cfg0.replace(dt=dt, gravity_ramp_time=t_ramp, wall_slip="free_slip" if saturated else "no_slip")
+    # Saturated: no Shepard density re-initialisation of the pore water. Each filter pass moves
+    # water mass at the free surface; with the drag the water can only relax by slow seepage,
+    # so a filter every 20 steps pumped a steady upward flow (KE/W_g stuck at 2e-5, p 1.3% high).
+    cfg = cfg0.replace(dt=dt, gravity_ramp_time=t_ramp, wall_slip="free_slip" if saturated else "no_slip",
+                       density_reinit_every=0 if saturated else cfg0.density_reinit_every)
     if saturated:
         from sph.eos import tait_density
         wmask = P.kind == WATER
