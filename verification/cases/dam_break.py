@@ -432,3 +432,16 @@ def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "b
     except Exception as e:  # figures must never lose the numbers
         log(f"[dam_break] figures failed: {e!r}")
     return metrics_rows(results)
+
+
+if __name__ == "__main__":
+    import argparse
+
+    from verification.results import write_metrics
+
+    ap = argparse.ArgumentParser(description="3D dam break against Martin & Moyce (1952), both models")
+    ap.add_argument("out_dir")
+    ap.add_argument("--quick", action="store_true", help=f"coarse resolution L/dx = {QUICK_RESOLUTION}")
+    ap.add_argument("--metrics", default=None, help="metrics CSV to upsert (default reports/metrics.csv)")
+    a = ap.parse_args()
+    print(write_metrics(run_all(a.out_dir, quick=a.quick), a.metrics))
