@@ -373,7 +373,22 @@ def write_outputs(res: DamBreakResult, out: Path) -> None:
     from verification.results import write_json
     summary = {k: getattr(res, k) for k in SCALARS}
     summary.update(t=res.t.tolist(), X=res.X.tolist(), eta=res.eta.tolist(), order=res.order.tolist())
+    summary["code_version"] = _code_version()
     write_json(out / "result.json", summary)
+
+
+def _code_version() -> str:
+    """git HEAD and whether sph/ had uncommitted changes when the run ended (provenance only)."""
+    import subprocess
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                              timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "sph"], cwd=root, capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+        return head + ("+dirty-sph" if dirty else "")
+    except Exception:
+        return "unknown"
 
 
 SCALARS = ("n2", "correction", "resolution", "dx", "c0", "n_water", "n_wall", "steps", "mean_abs_dZ",
@@ -387,6 +402,7 @@ def load_result(out) -> DamBreakResult:
     out = Path(out)
     d = json.loads((out / "result.json").read_text())
     d.setdefault("max_penetration", float("nan"))   # written by an earlier version
+    d.pop("code_version", None)
     t, X, eta = (np.array(d.pop(k)) for k in ("t", "X", "eta"))
     order = np.array(d.pop("order"))
     n2 = int(d["n2"])
