@@ -207,7 +207,8 @@ class SoilRates:
     Use as ``Simulation(P, cfg, rate_functions=[physics.water_rates, soil_rates], ...)`` (water
     first: the skeleton reads the pore pressure it computes; the drag of eqs. 16-17 is added to
     both layers here) or ``[soil_rates]`` for a dry skeleton. ``load`` is an optional callable
-    ``load(P, t_scale, dv)`` adding external accelerations to soil particles (surcharges).
+    ``load(P, dv)`` adding external accelerations to soil particles (surcharges); it may read
+    ``self.t`` (the time of the current force evaluation, set by the caller).
 
     Scratch arrays (``sig``, ``v_ext``, ``pore_pressure``, ``drag``) are refilled every force
     evaluation in the particles' current order; read them after an evaluation.
@@ -280,9 +281,8 @@ class SoilRates:
             self.load(P, ws.dv)
         # 6. Darcy drag on both layers (eqs. 16-17)
         if has_water:
-            gmag = float(np.linalg.norm(cfg.gravity))
             coupling.darcy_drag(P.x, P.v, P.m, P.rho, P.porosity, P.kind, start, index, h, box, per, WATER, SOIL,
-                                cfg.rho_water * gmag / sp.k, self.drag)
+                                cfg.rho_water * sp.g_ref / sp.k, self.drag)
             ws.dv += self.drag
         else:
             self.drag[:] = 0.0

@@ -43,6 +43,7 @@ class SoilParams:
     art_n: float = 4.0
     alpha: float = 0.1
     beta: float = 0.0
+    g_ref: float = 9.81            # gravity in gamma_w = rho_w g of the drag (k's definition), m/s^2
 
     def __post_init__(self):
         _require(_finite(self.E) and self.E > 0, "E", "a finite number > 0 (Young's modulus, Pa)", self.E)
@@ -50,6 +51,7 @@ class SoilParams:
         _require(_finite(self.rho_s) and self.rho_s > 0, "rho_s", "a finite number > 0 (grain density)", self.rho_s)
         _require(_finite(self.porosity) and 0.0 < self.porosity < 1.0, "porosity", "in (0, 1)", self.porosity)
         _require(_finite(self.k) and self.k > 0, "k", "a finite number > 0 (hydraulic conductivity, m/s)", self.k)
+        _require(_finite(self.g_ref) and self.g_ref > 0, "g_ref", "a finite number > 0", self.g_ref)
         for name in ("art_eps", "art_n", "alpha", "beta"):
             v = getattr(self, name)
             _require(_finite(v) and v >= 0, name, "a finite number >= 0", v)

@@ -197,3 +197,135 @@ def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2,
         mass_change_soil=float(P.m[soil].sum() - m_soil0), mass_change_water=float(P.m[water].sum() - m_water0),
         drag_sum=drag_sum, settlement_rel_err=(settle_num / settle_ref - 1.0) if not saturated else float("nan"),
         steps=rep.steps, wall_s=wall_s, geostatic=rep, profile=prof)
+
+
+# ------------------------------------------------------------------------------ Terzaghi
+def terzaghi_U(Tv, terms=200):
+    """Degree of consolidation U(T_v) = 1 - sum 2/M^2 exp(-M^2 T_v), M = pi (2m + 1) / 2."""
+    m = np.arange(terms)
+    M = np.pi * (2 * m + 1) / 2
+    return 1.0 - float(np.sum(2.0 / M ** 2 * np.exp(-M ** 2 * Tv)))
+
+
+def terzaghi_u(z, Tv, u0, H_dr, terms=200):
+    """Excess pore pressure u(z, t) = sum 2 u0 / M sin(M z / H_dr) exp(-M^2 T_v); z from the drained face."""
+    m = np.arange(terms)
+    M = np.pi * (2 * m + 1) / 2
+    z = np.atleast_1d(np.asarray(z, float))
+    return (2 * u0 / M[None, :] * np.sin(M[None, :] * z[:, None] / H_dr) * np.exp(-M[None, :] ** 2 * Tv)).sum(axis=1)
+
+
+class TopLoad:
+    """Surcharge q(t) on the soil's top row, a traction -q per unit width, ramped smoothly over t_load."""
+
+    def __init__(self, sim_ref, top_by_id, q, t_load, dx):
+        self.sim_ref, self.top_by_id, self.q, self.t_load, self.dx = sim_ref, top_by_id, q, t_load, dx
+
+    def __call__(self, P, dv):
+        t = self.sim_ref[0].t
+        s = physics.gravity_scale(t, self.t_load)
+        mask = self.top_by_id[P.ids]
+        dv[mask, 1] -= s * self.q * self.dx / P.m[mask]
+
+
+@dataclass
+class TerzaghiResult:
+    correction: str
+    dx: float
+    H: float
+    c_v: float
+    c_v_textbook: float
+    u0: float
+    Tv: list
+    U_sph: list
+    U_ref: list
+    p_mid_sph: list
+    p_mid_ref: list
+    U_max_abs_err: float
+    p_mid_max_rel_err: float
+    mass_change_soil: float
+    mass_change_water: float
+    drag_sum: float
+    steps: int
+    wall_s: float
+
+
+def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, porosity=0.4, rho_s=2644.0,
+                 q=500.0, Kf_over_M=50.0, waves_per_tenth=5.0, Tv_out=(0.1, 0.3, 0.5), log=None) -> TerzaghiResult:
+    """Loaded saturated column draining at the top (free water surface), impermeable fixed base, no gravity.
+
+    Model consolidation coefficient. Pore water of partial density n rho_w with fixed n: its
+    continuity (eq. 6) sees only the water's own velocity divergence, so with Darcy's
+    n (v_w - v_s) = -(k / gamma_w) dp/dz (eqs. 16-17 at equilibrium) the 1D balance gives
+
+        dp/dt = c_v d2p/dz2,   c_v = k / (n gamma_w (1/K_f + 1/M)),   K_f = rho_w c0^2 / n,
+
+    and an undrained initial excess u0 = q K_f / (K_f + M). This differs from the textbook
+    c_v = k M / gamma_w by the factor 1/n (and the fluid compressibility): in Biot's mixture the
+    water continuity carries the pore-volume change of the skeleton, the paper's two-layer
+    form does not. The reference is the series solution with the model's c_v and u0; the
+    textbook value is reported alongside.
+    """
+    dx = H / resolution
+    W = max(H / 4, 8 * dx)
+    M = SoilParams(E=E, nu=nu).M
+    rho_w = RHO_W
+    c0 = math.sqrt(Kf_over_M * M * porosity / rho_w)
+    Kf = rho_w * c0 ** 2 / porosity
+    rho_mix = (1 - porosity) * rho_s + porosity * rho_w
+    c_mix = math.sqrt((M + Kf) / rho_mix)
+    T_wave = 4 * H / c_mix
+    t_tenth = waves_per_tenth * T_wave                  # time of T_v = 0.1
+    c_v = 0.1 * H ** 2 / t_tenth
+    gw = rho_w * 9.81
+    k = c_v * porosity * gw * (1 / Kf + 1 / M)
+    sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, alpha=1.0)
+    P, lo, hi = soil_column(H, W, dx, sp, saturated=True)
+    rates = SoilRates(sp)
+    cfg = SPHConfig(dim=2, dx=dx, dt=1.0, domain_lo=lo, domain_hi=hi, c0=c0, rho_water=rho_w,
+                    correction=correction, alpha=0.02, gravity=(0.0, 0.0), wall_slip="free_slip",
+                    density_reinit_every=0)
+    c_sig = rates.wave_speed(cfg, with_water=True)
+    cfg = cfg.replace(dt=0.2 * cfg.h / c_sig)
+    top_by_id = np.zeros(P.n, bool)
+    top_by_id[P.ids[(P.kind == SOIL) & (P.x[:, 1] > H - dx)]] = True
+    sim_ref = [None]
+    t_load = T_wave
+    rates.load = TopLoad(sim_ref, top_by_id, q, t_load, dx)
+    sim = Simulation(P, cfg, rate_functions=[physics.water_rates, rates], wave_speed=c_sig,
+                     log=log or (lambda *_: None))
+    sim_ref[0] = sim
+    u0 = q * Kf / (Kf + M)
+    t0 = 0.5 * t_load
+    m_s0, m_w0 = P.m[P.kind == SOIL].sum(), P.m[P.kind == WATER].sum()
+    Us, Ur, ps, pr = [], [], [], []
+    dsum = 0.0
+    wall0 = time.perf_counter()
+    from sph.coupling import drag_force_totals
+    for Tv in Tv_out:
+        t_target = t0 + Tv * H ** 2 / c_v
+        n_steps = int(round((t_target - sim.t) / cfg.dt))
+        sim.run(max(n_steps, 0))
+        P = sim.particles
+        soil = P.kind == SOIL
+        y0 = P.x0[soil, 1]
+        pf = rates.pore_pressure[soil]
+        Tv_now = (sim.t - t0) * c_v / H ** 2
+        Us.append(1.0 - float(np.mean(pf)) / u0)
+        Ur.append(terzaghi_U(Tv_now))
+        mid = np.abs(y0 - H / 2) < 0.75 * dx
+        ps.append(float(np.mean(pf[mid])))
+        pr.append(float(terzaghi_u(H / 2, Tv_now, u0, H)[0]))
+        fw, fs = drag_force_totals(P, rates.drag)
+        dsum = max(dsum, float(np.linalg.norm(fw + fs) / (np.linalg.norm(fw) + 1e-300)))
+        if log:
+            log(f"T_v = {Tv_now:.3f}: U = {Us[-1]:.4f} (ref {Ur[-1]:.4f}), p_mid = {ps[-1]:.2f} (ref {pr[-1]:.2f}) Pa")
+    P = sim.particles
+    return TerzaghiResult(
+        correction=correction, dx=dx, H=H, c_v=c_v, c_v_textbook=k * M / gw, u0=u0, Tv=list(Tv_out),
+        U_sph=Us, U_ref=Ur, p_mid_sph=ps, p_mid_ref=pr,
+        U_max_abs_err=float(np.max(np.abs(np.array(Us) - np.array(Ur)))),
+        p_mid_max_rel_err=float(np.max(np.abs(np.array(ps) - np.array(pr)) / np.abs(np.array(pr)))),
+        mass_change_soil=float(P.m[P.kind == SOIL].sum() - m_s0),
+        mass_change_water=float(P.m[P.kind == WATER].sum() - m_w0), drag_sum=dsum,
+        steps=sim.step_count, wall_s=time.perf_counter() - wall0)
