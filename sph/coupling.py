@@ -20,6 +20,9 @@ Drag (eqs. 16-17), equal and opposite, with the kernel W (not its gradient):
     on soil i:   R_i = sum_{j in water} V_j n_i^2 rho_w g / k (v_j - v_i) W_ij, dv_i += R_i / rho_i
 
 n is the soil particle's porosity in both, so the pair forces V_i R_ij and V_j R_ji cancel.
+With the Shepard part of the correction on, W_ij is normalised pair-symmetrically,
+W_ij / ((S_i + S_j) / 2), S_i = sum_{j in other layer} V_j W_ij (eq. 20 applied to the drag): the
+raw sum drops next to walls, which hold neither layer, and the Terzaghi column drained faster.
 The factor n^2 rho_w g / k is the paper's; with Darcy's q = n (v_f - v_s) = k i it is the exact
 seepage force n gamma_w i per unit volume, so k is the hydraulic conductivity and
 c_v = k M / gamma_w holds (Terzaghi).
@@ -60,9 +63,36 @@ def pore_pressure_at_soil(x, m, rho, p, porosity, kind, start, index, h, box, pe
 
 
 @njit(parallel=True, cache=True)
+def other_layer_kernel_sum(x, m, rho, kind, start, index, h, box, periodic, water_kind, soil_kind, out):
+    """S_i = sum_{j in the other layer} V_j W_ij for water and soil particles (1 elsewhere)."""
+    n, dim = x.shape
+    ad = kernel_factor(h, dim)
+    for i in prange(n):
+        out[i] = 1.0
+        if kind[i] == water_kind:
+            other = soil_kind
+        elif kind[i] == soil_kind:
+            other = water_kind
+        else:
+            continue
+        d = np.empty(dim)
+        s = 0.0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] == other:
+                s += m[j] / rho[j] * w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
+        out[i] = s if s > 0.0 else 1.0
+
+
+@njit(parallel=True, cache=True)
 def darcy_drag(x, v, m, rho, porosity, kind, start, index, h, box, periodic, water_kind, soil_kind,
-               c_drag, out):
-    """Drag acceleration of eqs. (16)-(17) on water and soil particles; c_drag = rho_w g / k."""
+               c_drag, normalise, S, out):
+    """Drag acceleration of eqs. (16)-(17) on water and soil particles; c_drag = rho_w g / k.
+
+    With ``normalise`` the kernel is Shepard-normalised pair-symmetrically, W_ij / ((S_i + S_j)/2)
+    with S from ``other_layer_kernel_sum``, so the pair forces stay equal and opposite while the
+    drag no longer drops next to walls (where the other layer's support is truncated).
+    """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
     for i in prange(n):
@@ -83,6 +113,8 @@ def darcy_drag(x, v, m, rho, porosity, kind, start, index, h, box, periodic, wat
             w = w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
             if w == 0.0:
                 continue
+            if normalise:
+                w = w / (0.5 * (S[i] + S[j]))
             nn = porosity[j] if kind[i] == water_kind else porosity[i]
             c = m[j] / rho[j] * nn * nn * c_drag * w
             for a in range(dim):

@@ -22,7 +22,8 @@
   walls of any density scale (they may also serve a pore-water layer) act as soil.
 
 The correction switch ``cfg.correction`` acts on this layer as on water: ``gradient``/``both``
-correct the strain rate, continuity and momentum. The pore pressure interpolated onto soil
+correct the strain rate, continuity and momentum; ``shepard``/``both`` normalise the Darcy drag
+kernel (pair-symmetrically, coupling.py). The pore pressure interpolated onto soil
 particles (coupling.py) and the wall extrapolation are Shepard-normalised whatever the switch:
 the raw kernel sum (eq. 1) loses up to 30% of p_f in the bottom row, next to the walls, which
 carry no pore water (measured on the saturated column at dx = H/20).
@@ -224,6 +225,7 @@ class SoilRates:
     pore_pressure: np.ndarray = field(default=None, repr=False)
     drag: np.ndarray = field(default=None, repr=False)
     nsoil: np.ndarray = field(default=None, repr=False)
+    S: np.ndarray = field(default=None, repr=False)
 
     def wave_speed(self, cfg, with_water: bool = True) -> float:
         """Largest signal speed for the CFL check: skeleton p-wave and (with pore water) the
@@ -240,6 +242,7 @@ class SoilRates:
             self.pore_pressure = np.zeros(n)
             self.drag = np.zeros((n, dim))
             self.nsoil = np.zeros(n, dtype=np.int64)
+            self.S = np.ones(n)
 
     def __call__(self, P, cfg, nl, ws, g, damping, stats):
         if P.dim != 2:
@@ -281,8 +284,11 @@ class SoilRates:
             self.load(P, ws.dv)
         # 6. Darcy drag on both layers (eqs. 16-17)
         if has_water:
+            if use_shepard:
+                coupling.other_layer_kernel_sum(P.x, P.m, P.rho, P.kind, start, index, h, box, per, WATER, SOIL,
+                                                self.S)
             coupling.darcy_drag(P.x, P.v, P.m, P.rho, P.porosity, P.kind, start, index, h, box, per, WATER, SOIL,
-                                cfg.rho_water * sp.g_ref / sp.k, self.drag)
+                                cfg.rho_water * sp.g_ref / sp.k, use_shepard, self.S, self.drag)
             ws.dv += self.drag
         else:
             self.drag[:] = 0.0
