@@ -110,11 +110,20 @@ def run_suite(names=None, quick=False, out_dir=None, log=print):
     from .bench import commit_id
     manifest.update({"commit": commit_id(), "python": platform.python_version(), "packages": package_versions()})
     write_json(manifest_path, manifest)
+    from .report import build_report
+    md, html_path = build_report(out_dir)
     log("")
     log(f"{'case':20s} {'status':8s} {'wall [s]':>9s} {'rows':>5s}")
     for name, status, wall, n in summary:
         log(f"{name:20s} {status:8s} {wall:9.1f} {n:5d}")
-    log(f"metrics: {out_dir / 'metrics.csv'}; manifest: {manifest_path}")
+    log(f"metrics: {out_dir / 'metrics.csv'}; manifest: {manifest_path}; report: {md}, {html_path}")
+    from .checks import evaluate
+    from .results import read_metrics
+    checks = evaluate(read_metrics(out_dir / "metrics.csv"))
+    log(f"acceptance checks: {int((checks.status == 'pass').sum())} pass, "
+        f"{int((checks.status == 'FAIL').sum())} fail, {int((checks.status == 'not run').sum())} not run")
+    for _, r in checks[checks.status == "FAIL"].iterrows():
+        log(f"  FAIL: {r['check']}: {r['value']:.4g} (limit {r['limit']})")
     return summary
 
 

@@ -1,0 +1,81 @@
+"""Acceptance checks read from metrics.csv: what each issue promises, stated once.
+
+Each check names a metrics row (case, model, metric, quantity, section), the comparison and
+the tolerance, with the reason in a few words. The report shows them as a pass/fail table, so
+a reader sees at a glance what holds and what does not.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class Check:
+    case: str
+    model: str
+    metric: str
+    limit: float
+    what: str
+    quantity: str | None = None
+    section: str | None = None
+    op: str = "<="
+
+
+CHECKS = [
+    # SPH water core (issue 2)
+    *[Check(f"sph_hydrostatic_{d}d", m, "p_rms_rel_err", 0.01, f"{d}D hydrostatic p RMS <= 1% of rho g H ({m})")
+      for d in (2, 3) for m in ("sph_corrected",)],
+    *[Check(f"sph_hydrostatic_{d}d", m, "p_bottom_rows_rel_err", 0.02, f"{d}D hydrostatic bottom rows <= 2% ({m})")
+      for d in (2, 3) for m in ("sph_corrected",)],
+    Check("sph_hydrostatic_2d", "sph_corrected", "observed_order", 0.0, "error falls when dx is halved", op=">"),
+    *[Check("sph_poiseuille_2d", m, "u_max_rel_err", 0.02, f"Poiseuille profile within 2% of u_max ({m})")
+      for m in ("sph_uncorrected", "sph_corrected")],
+    # FEM reference (issue 3)
+    Check("fem_plain_layer", "fem", "max_rel_err", 1e-10, "plain layer, P2, dry syy exact", quantity="syy_dry"),
+    Check("fem_plain_layer", "fem", "max_rel_err", 1e-10, "plain layer, P2, dry sxx = K0 syy", quantity="sxx_dry"),
+    Check("fem_terzaghi", "fem", "max_abs_err_p", 0.005, "Terzaghi isochrones within 0.5%"),
+    Check("fem_terzaghi", "fem", "max_abs_err_U", 0.005, "Terzaghi degree of consolidation within 0.5%"),
+    *[Check(c, "fem", "mesh_rel_change", 1e-3, f"{c} section {s} converged < 0.1%", section=str(s))
+      for c in ("dike_dry", "dike_groundwater") for s in (1, 2, 3)],
+    Check("dike_dry", "fem", "solve_s", 5.0, "default dike FEM solve under 5 s"),
+    # Dam break (issue 4)
+    *[Check(c, "sph_corrected", "mean_abs_dZ", 0.15, f"{c}: corrected front mean |dZ| <= 0.15 (T <= 3)")
+      for c in ("dam_break_3d_n2_2", "dam_break_3d_n2_1")],
+    # Soil columns (issue 5)
+    *[Check("sph_column_dry", m, "syy_rms_rel_err", 0.01, f"dry column E = 10 MPa syy RMS <= 1% ({m})")
+      for m in ("sph_uncorrected", "sph_corrected")],
+    *[Check("sph_column_dry_soft", m, "syy_rms_rel_err", 0.02, f"dry column E = 0.1 MPa syy RMS <= 2% ({m})")
+      for m in ("sph_uncorrected", "sph_corrected")],
+    *[Check("sph_column_dry", m, "k0_rel_err", 0.01, f"dry column mean sxx/syy within 1% of K0 ({m})")
+      for m in ("sph_uncorrected", "sph_corrected")],
+    Check("sph_column_saturated", "sph_corrected", "p_rms_rel_err", 0.01, "saturated column pore pressure within 1%"),
+    Check("sph_column_saturated", "sph_corrected", "syy_eff_rms_rel_err", 0.02, "saturated column effective stress within 2%"),
+    Check("sph_terzaghi", "sph_corrected", "U_max_abs_err", 0.03, "SPH Terzaghi degree of consolidation within 3%"),
+    Check("sph_terzaghi", "sph_corrected", "p_mid_max_rel_err", 0.03, "SPH Terzaghi mid-depth pore pressure within 3%"),
+    # Dikes (issue 6)
+    *[Check(c, "sph_corrected", "rel_l2_vs_fem", 0.02, f"{c} section {s}: corrected SPH syy within 2% (rel. L2) of FEM",
+            quantity="syy", section=str(s))
+      for c in ("dike_dry", "dike_groundwater") for s in (1, 2, 3)],
+]
+
+
+def evaluate(metrics: pd.DataFrame) -> pd.DataFrame:
+    """One row per check: value (NaN if not measured), limit and status."""
+    out = []
+    for c in CHECKS:
+        sel = (metrics["case"] == c.case) & (metrics["model"] == c.model) & (metrics["metric"] == c.metric)
+        if c.quantity is not None:
+            sel &= metrics["quantity"] == c.quantity
+        if c.section is not None:
+            sel &= metrics["section"].astype(str) == c.section
+        vals = metrics.loc[sel, "value"]
+        if vals.empty:
+            value, status = float("nan"), "not run"
+        else:
+            value = float(vals.max()) if c.op == "<=" else float(vals.min())
+            ok = value <= c.limit if c.op == "<=" else value > c.limit
+            status = "pass" if ok else "FAIL"
+        out.append({"check": c.what, "value": value, "limit": f"{c.op} {c.limit:g}", "status": status})
+    return pd.DataFrame(out)
