@@ -1,0 +1,70 @@
+"""Two-layer soil-water SPH (issue 5): saturated column, Terzaghi, drag balance, mass, particle generator."""
+import numpy as np
+import pytest
+
+from sph import physics
+from sph.config import SPHConfig
+from sph.coupling import drag_force_totals
+from sph.particles import SOIL, WALL, WATER
+from sph.simulation import Simulation
+from sph.soil import SoilRates
+from sph.soil_params import SoilParams
+from verification.cases.columns import run_column, run_terzaghi, soil_column, terzaghi_U
+from verification.geometry import DikeGeometry
+from verification.lattice import dike_particles
+
+
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_drag_forces_are_equal_and_opposite(correction):
+    sp = SoilParams(k=1e-3)
+    P, lo, hi = soil_column(0.1, 0.05, 0.01, sp, saturated=True)
+    rng = np.random.default_rng(3)
+    P.v[P.kind != WALL] = rng.normal(scale=1e-3, size=(int(np.sum(P.kind != WALL)), 2))
+    P.x[P.kind != WALL] += rng.uniform(-2e-3, 2e-3, size=(int(np.sum(P.kind != WALL)), 2))
+    rates = SoilRates(sp)
+    cfg = SPHConfig(dim=2, dx=0.01, dt=1e-6, domain_lo=lo, domain_hi=hi, c0=50.0, correction=correction)
+    sim = Simulation(P, cfg, rate_functions=[physics.water_rates, rates], wave_speed=rates.wave_speed(cfg))
+    sim.neighbour_list()
+    sim.evaluate_rates(0.0)
+    fw, fs = drag_force_totals(sim.particles, rates.drag)
+    assert np.linalg.norm(fw) > 0
+    assert np.linalg.norm(fw + fs) < 1e-12 * np.linalg.norm(fw)
+
+
+def test_terzaghi_series_check_values():
+    for tv, ref in ((0.1, 0.3568), (0.2, 0.5041), (0.5, 0.7640), (1.0, 0.9313)):
+        assert terzaghi_U(tv) == pytest.approx(ref, abs=1e-4)
+
+
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_saturated_column(correction):
+    r = run_column(E=10e6, resolution=20, correction=correction, saturated=True)
+    assert r.converged
+    assert r.p_rms_rel_err < 0.01
+    assert r.syy_rms_rel_err < 0.02
+    assert r.mass_change_soil == 0.0 and r.mass_change_water == 0.0
+    assert r.drag_sum < 1e-10
+
+
+def test_terzaghi_coarse():
+    """Coarse (H/10) and short check; make verify runs H/20 against the 3% tolerance."""
+    r = run_terzaghi(resolution=10, correction="both", waves_per_tenth=10.0)
+    assert r.U_max_abs_err < 0.05
+    assert r.p_mid_max_rel_err < 0.08
+    assert r.mass_change_water == 0.0 and r.drag_sum < 1e-10
+
+
+def test_dike_particles_from_the_geometry():
+    g = DikeGeometry()
+    P, lo, hi, counts = dike_particles(g, SoilParams(E=0.1e6))
+    assert counts["soil"] == P.count(SOIL) and counts["water"] == P.count(WATER) and counts["wall"] == P.count(WALL)
+    assert abs(counts["soil"] - 4885) / 4885 < 0.05 and abs(counts["water"] - 2211) / 2211 < 0.05
+    assert g.contains(P.x[P.kind == SOIL]).all()
+    assert g.contains(P.x[P.kind == WATER], "saturated").all()
+    walls = P.x[P.kind == WALL]
+    assert walls[:, 1].min() == pytest.approx(-2.5 * g.particle_spacing)   # three layers under the base
+    assert not g.contains(walls).any()
+    dry = dike_particles(g.without_water(), SoilParams())[3]
+    assert dry["water"] == 0 and dry["soil"] == counts["soil"]
+    with pytest.raises(ValueError, match="'dx'"):
+        dike_particles(g, SoilParams(), dx=-1.0)
