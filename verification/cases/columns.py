@@ -329,3 +329,66 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
         mass_change_soil=float(P.m[P.kind == SOIL].sum() - m_s0),
         mass_change_water=float(P.m[P.kind == WATER].sum() - m_w0), drag_sum=dsum,
         steps=sim.step_count, wall_s=time.perf_counter() - wall0)
+
+
+# ------------------------------------------------------------------------------ make verify
+def column_rows(r: ColumnResult) -> list[dict]:
+    from verification.results import metric_row
+    m = MODEL_NAMES[r.correction]
+    rows = [metric_row(r.case, m, "settle_measure", r.settle_measure, "-"),
+            metric_row(r.case, m, "settled", float(r.converged), "-"),
+            metric_row(r.case, m, "mass_change_soil", r.mass_change_soil, "kg/m"),
+            metric_row(r.case, m, "k0_rel_err", r.k0_rel_err, "-", "sxx/syy"),
+            metric_row(r.case, m, "syy_max_rel_err", r.syy_max_rel_err, "-", "syy"),
+            metric_row(r.case, m, "n_particles", r.n_soil + r.n_water + r.n_wall, "-"),
+            metric_row(r.case, m, "wall_s", r.wall_s, "s")]
+    if r.case == "sph_column_saturated":
+        rows += [metric_row(r.case, m, "p_rms_rel_err", r.p_rms_rel_err, "-", "p"),
+                 metric_row(r.case, m, "syy_eff_rms_rel_err", r.syy_rms_rel_err, "-", "syy_eff"),
+                 metric_row(r.case, m, "syy_eff_bottom_rel_err", r.syy_bottom_rel_err, "-", "syy_eff"),
+                 metric_row(r.case, m, "mass_change_water", r.mass_change_water, "kg/m"),
+                 metric_row(r.case, m, "drag_sum_rel", r.drag_sum, "-")]
+    else:
+        rows += [metric_row(r.case, m, "syy_rms_rel_err", r.syy_rms_rel_err, "-", "syy"),
+                 metric_row(r.case, m, "syy_bottom_rel_err", r.syy_bottom_rel_err, "-", "syy"),
+                 metric_row(r.case, m, "settlement_rel_err", r.settlement_rel_err, "-", "uy")]
+    return rows
+
+
+def terzaghi_rows(r: TerzaghiResult) -> list[dict]:
+    from verification.results import metric_row
+    m = MODEL_NAMES[r.correction]
+    rows = [metric_row("sph_terzaghi", m, "U_max_abs_err", r.U_max_abs_err, "-", "U"),
+            metric_row("sph_terzaghi", m, "p_mid_max_rel_err", r.p_mid_max_rel_err, "-", "p"),
+            metric_row("sph_terzaghi", m, "c_v_model", r.c_v, "m2/s"),
+            metric_row("sph_terzaghi", m, "c_v_textbook", r.c_v_textbook, "m2/s"),
+            metric_row("sph_terzaghi", m, "mass_change_water", r.mass_change_water, "kg/m"),
+            metric_row("sph_terzaghi", m, "drag_sum_rel", r.drag_sum, "-"),
+            metric_row("sph_terzaghi", m, "wall_s", r.wall_s, "s")]
+    for tv, us, ur, ps, pr in zip(r.Tv, r.U_sph, r.U_ref, r.p_mid_sph, r.p_mid_ref):
+        rows += [metric_row("sph_terzaghi", m, f"U_at_Tv_{tv:g}", us, "-", "U"),
+                 metric_row("sph_terzaghi", m, f"U_ref_at_Tv_{tv:g}", ur, "-", "U"),
+                 metric_row("sph_terzaghi", m, f"p_mid_rel_err_at_Tv_{tv:g}", (ps - pr) / pr, "-", "p")]
+    return rows
+
+
+def run_all(quick: bool = False, out_dir=None, log=print) -> list[dict]:
+    """All column cases, corrected and uncorrected: dx = H/40 (H/20 for Terzaghi), or H/20 (H/10) quick."""
+    res = 20 if quick else 40
+    rows = []
+    for corr in ("none", "both"):
+        for case, E in (("sph_column_dry", 10e6), ("sph_column_dry_soft", 0.1e6)):
+            r = run_column(E=E, resolution=res, correction=corr, case=case)
+            log(f"[columns] {case} {MODEL_NAMES[corr]}: syy RMS {r.syy_rms_rel_err:.4f}, bottom "
+                f"{r.syy_bottom_rel_err:.4f}, K0 {r.k0_rel_err:.4f}, settled {r.converged} "
+                f"(KE/W_g {r.settle_measure:.2g}), {r.wall_s:.0f} s")
+            rows += column_rows(r)
+        r = run_column(E=10e6, resolution=res // 2 if not quick else res, correction=corr, saturated=True)
+        log(f"[columns] sph_column_saturated {MODEL_NAMES[corr]} (dx = H/{round(r.H / r.dx)}): p RMS "
+            f"{r.p_rms_rel_err:.4f}, syy' RMS {r.syy_rms_rel_err:.4f}, settled {r.converged}, {r.wall_s:.0f} s")
+        rows += column_rows(r)
+        t = run_terzaghi(resolution=10 if quick else 20, correction=corr, waves_per_tenth=10.0)
+        log(f"[columns] sph_terzaghi {MODEL_NAMES[corr]}: U err {t.U_max_abs_err:.4f}, p_mid err "
+            f"{t.p_mid_max_rel_err:.4f}, {t.wall_s:.0f} s")
+        rows += terzaghi_rows(t)
+    return rows
