@@ -383,7 +383,7 @@ def run_all(quick: bool = False, out_dir=None, log=print) -> list[dict]:
                 f"{r.syy_bottom_rel_err:.4f}, K0 {r.k0_rel_err:.4f}, settled {r.converged} "
                 f"(KE/W_g {r.settle_measure:.2g}), {r.wall_s:.0f} s")
             rows += column_rows(r)
-        r = run_column(E=10e6, resolution=res // 2 if not quick else res, correction=corr, saturated=True)
+        r = run_column(E=10e6, resolution=res, correction=corr, saturated=True)
         log(f"[columns] sph_column_saturated {MODEL_NAMES[corr]} (dx = H/{round(r.H / r.dx)}): p RMS "
             f"{r.p_rms_rel_err:.4f}, syy' RMS {r.syy_rms_rel_err:.4f}, settled {r.converged}, {r.wall_s:.0f} s")
         rows += column_rows(r)
