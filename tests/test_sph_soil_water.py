@@ -68,3 +68,16 @@ def test_dike_particles_from_the_geometry():
     assert dry["water"] == 0 and dry["soil"] == counts["soil"]
     with pytest.raises(ValueError, match="'dx'"):
         dike_particles(g, SoilParams(), dx=-1.0)
+
+
+def test_section_sampling_and_vtu(tmp_path):
+    from sph.soil_output import COLUMNS, section_profile, write_soil_vtu
+    r = run_column(E=10e6, resolution=20, correction="none", saturated=True)
+    P, rates, H, dx = r.sim.particles, r.rates, r.H, r.dx
+    df = section_profile(P, rates, x=0.5 * 8 * dx, y_bottom=2 * dx, y_top=H - 2 * dx, h=r.sim.config.h, n=11)
+    assert list(df.columns[1:]) == COLUMNS or list(df.columns) == COLUMNS
+    p_ref = 1000 * 9.81 * (H - df.y)
+    assert np.max(np.abs(df.p - p_ref)) < 0.03 * 1000 * 9.81 * H
+    np.testing.assert_allclose(df.syy, df.syy_eff - df.p)
+    write_soil_vtu(tmp_path / "soil.vtu", P, rates)
+    assert (tmp_path / "soil.vtu").stat().st_size > 0

@@ -102,6 +102,8 @@ class ColumnResult:
     wall_s: float
     geostatic: GeostaticReport = field(repr=False, default=None)
     profile: dict = field(repr=False, default=None)
+    sim: object = field(repr=False, default=None)
+    rates: object = field(repr=False, default=None)
 
 
 def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2, width=None,
@@ -196,7 +198,7 @@ def run_column(E=10e6, resolution=40, correction="both", saturated=False, H=0.2,
         stress_rate=rep.stress_rate, converged=rep.converged,
         mass_change_soil=float(P.m[soil].sum() - m_soil0), mass_change_water=float(P.m[water].sum() - m_water0),
         drag_sum=drag_sum, settlement_rel_err=(settle_num / settle_ref - 1.0) if not saturated else float("nan"),
-        steps=rep.steps, wall_s=wall_s, geostatic=rep, profile=prof)
+        steps=rep.steps, wall_s=wall_s, geostatic=rep, profile=prof, sim=sim, rates=rates)
 
 
 # ------------------------------------------------------------------------------ Terzaghi
