@@ -217,6 +217,25 @@ def terzaghi_u(z, Tv, u0, H_dr, terms=200):
     return (2 * u0 / M[None, :] * np.sin(M[None, :] * z[:, None] / H_dr) * np.exp(-M[None, :] ** 2 * Tv)).sum(axis=1)
 
 
+def ramp_scale(t, t_load):
+    return physics.gravity_scale(t, t_load) if t > 0 else 0.0
+
+
+def ramped_reference(t, t_load, c_v, H, u0, z, n_quad=400):
+    """(U, u(z)) for the load q s(t) ramped smoothly over t_load (superposition of the
+    instantaneous-load series, exact for the linear consolidation equation)."""
+    if t_load <= 0:
+        Tv = c_v * t / H ** 2
+        return terzaghi_U(Tv), terzaghi_u(z, Tv, u0, H)
+    tau = np.linspace(0.0, min(t, t_load), n_quad + 1)
+    s = np.array([ramp_scale(x, t_load) for x in tau])
+    ds = np.diff(s)
+    tm = 0.5 * (tau[1:] + tau[:-1])
+    U = sum(d * terzaghi_U(c_v * (t - x) / H ** 2) for d, x in zip(ds, tm))
+    u = sum(d * terzaghi_u(z, c_v * (t - x) / H ** 2, u0, H) for d, x in zip(ds, tm))
+    return float(U), u
+
+
 class TopLoad:
     """Surcharge q(t) on the soil's top row, a traction -q per unit width, ramped smoothly over t_load."""
 
@@ -253,7 +272,8 @@ class TerzaghiResult:
 
 
 def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, porosity=0.4, rho_s=2644.0,
-                 q=500.0, Kf_over_M=50.0, waves_per_tenth=5.0, Tv_out=(0.1, 0.3, 0.5), log=None) -> TerzaghiResult:
+                 q=500.0, Kf_over_M=50.0, waves_per_tenth=5.0, ramp_waves=3.0, Tv_out=(0.1, 0.3, 0.5),
+                 log=None) -> TerzaghiResult:
     """Loaded saturated column draining at the top (free water surface), impermeable fixed base, no gravity.
 
     Model consolidation coefficient. Pore water of partial density n rho_w with fixed n: its
@@ -267,6 +287,11 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
     water continuity carries the pore-volume change of the skeleton, the paper's two-layer
     form does not. The reference is the series solution with the model's c_v and u0; the
     textbook value is reported alongside.
+
+    Loading: q is ramped smoothly over ``ramp_waves`` periods of the undrained column
+    (4 H / c_mix), so hardly any stress wave is excited; the reference is the series solution
+    superposed over the same ramp (exact for the linear equation). T_v is counted from the
+    ramp's centroid, t_load / 2, so T_v = 0.1 means t = t_load/2 + 0.1 H^2 / c_v.
     """
     dx = H / resolution
     W = max(H / 4, 8 * dx)
@@ -292,7 +317,7 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
     top_by_id = np.zeros(P.n, bool)
     top_by_id[P.ids[(P.kind == SOIL) & (P.x[:, 1] > H - dx)]] = True
     sim_ref = [None]
-    t_load = T_wave
+    t_load = ramp_waves * T_wave
     rates.load = TopLoad(sim_ref, top_by_id, q, t_load, dx)
     sim = Simulation(P, cfg, rate_functions=[physics.water_rates, rates], wave_speed=c_sig,
                      log=log or (lambda *_: None))
@@ -313,11 +338,12 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
         y0 = P.x0[soil, 1]
         pf = rates.pore_pressure[soil]
         Tv_now = (sim.t - t0) * c_v / H ** 2
+        U_ref, u_ref = ramped_reference(sim.t, t_load, c_v, H, u0, np.array([H / 2]))
         Us.append(1.0 - float(np.mean(pf)) / u0)
-        Ur.append(terzaghi_U(Tv_now))
+        Ur.append(U_ref)
         mid = np.abs(y0 - H / 2) < 0.75 * dx
         ps.append(float(np.mean(pf[mid])))
-        pr.append(float(terzaghi_u(H / 2, Tv_now, u0, H)[0]))
+        pr.append(float(u_ref[0]))
         fw, fs = drag_force_totals(P, rates.drag)
         dsum = max(dsum, float(np.linalg.norm(fw + fs) / (np.linalg.norm(fw) + 1e-300)))
         if log:
