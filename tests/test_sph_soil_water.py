@@ -48,7 +48,7 @@ def test_saturated_column(correction):
 
 def test_terzaghi_coarse():
     """Coarse (H/10) and short check; make verify runs H/20 against the 3% tolerance."""
-    r = run_terzaghi(resolution=10, correction="both", waves_per_tenth=10.0)
+    r = run_terzaghi(resolution=10, correction="both")
     assert r.U_max_abs_err < 0.05
     assert r.p_mid_max_rel_err < 0.08
     assert r.mass_change_water == 0.0 and r.drag_sum < 1e-10

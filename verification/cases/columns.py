@@ -415,7 +415,7 @@ def run_all(quick: bool = False, out_dir=None, log=print) -> list[dict]:
         log(f"[columns] sph_column_saturated {MODEL_NAMES[corr]} (dx = H/{round(r.H / r.dx)}): p RMS "
             f"{r.p_rms_rel_err:.4f}, syy' RMS {r.syy_rms_rel_err:.4f}, settled {r.converged}, {r.wall_s:.0f} s")
         rows += column_rows(r)
-        t = run_terzaghi(resolution=10 if quick else 20, correction=corr, waves_per_tenth=10.0)
+        t = run_terzaghi(resolution=10 if quick else 20, correction=corr)
         log(f"[columns] sph_terzaghi {MODEL_NAMES[corr]}: U err {t.U_max_abs_err:.4f}, p_mid err "
             f"{t.p_mid_max_rel_err:.4f}, {t.wall_s:.0f} s")
         rows += terzaghi_rows(t)
