@@ -12,8 +12,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e '.[test]'
 	touch $(STAMP)
 
+# Test cases are small (a few thousand particles): one numba thread avoids the parallel
+# start-up cost that dominates there and keeps the run time stable on a loaded machine.
 test: $(STAMP)
-	$(PY) -m pytest -q tests
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-1} $(PY) -m pytest -q tests
 
 # Options pass through ARGS, e.g. make verify ARGS="--quick" or ARGS="--case dike_dry".
 verify: $(STAMP)

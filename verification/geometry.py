@@ -33,8 +33,8 @@ class DikeGeometry:
     """Parametric dike on a foundation layer (all lengths in m, slopes horizontal:vertical).
 
     The default is a laboratory-scale dike: a square lattice at ``particle_spacing`` gives
-    about 4,900 soil particles and about 2,200 of them below the phreatic line (the paper's
-    4,885 soil and 2,211 groundwater particles, model.md 5.2).
+    4,938 soil particles and 2,250 of them below the water table (the paper's 4,885 soil and
+    2,211 groundwater particles, model.md 5.2).
     """
 
     foundation_width: float = 2.50
@@ -44,8 +44,13 @@ class DikeGeometry:
     riverside_slope: float = 2.0
     landside_slope: float = 2.0
     riverside_toe_x: float = 0.51
-    river_level: float | None = 0.18
-    landside_water_level: float | None = 0.03
+    # Default water: a horizontal water table at the original ground level (the foundation is
+    # saturated, the embankment dry). A sloped phreatic line through the dike is a seepage
+    # state, not a static one: the SPH pore water would keep flowing, while the FEM reference
+    # assumes hydrostatic pressure. A horizontal table is the static state both must reach.
+    # Sloped lines (river_level > landside_water_level) remain available for studies.
+    river_level: float | None = 0.09
+    landside_water_level: float | None = 0.09
     phreatic_line: list[list[float]] | None = None
     section_x: list[float] | None = None
     element_size: float = 0.02
