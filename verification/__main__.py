@@ -18,8 +18,10 @@ def main(argv=None):
         ap.add_argument("--quick", action="store_true", help="coarse smoke run of every case")
         ap.add_argument("--case", action="append", choices=list(CASES), help="run only this case (repeatable)")
         ap.add_argument("--out", default=None, help="output directory (default: reports/)")
+        ap.add_argument("--ablation", action="store_true",
+                        help="also run the dike and dam-break cases with 'shepard' alone and 'gradient' alone")
         a = ap.parse_args(argv)
-        run_suite(a.case, quick=a.quick, out_dir=a.out)
+        run_suite(a.case, quick=a.quick, out_dir=a.out, ablation=a.ablation)
         return 0
     print(f"unknown command {cmd!r}; use 'verify' or 'bench'", file=sys.stderr)
     return 2

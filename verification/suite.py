@@ -61,11 +61,49 @@ def _fem(quick, out_dir, log):
     return rows, {}
 
 
+def _dike(groundwater):
+    def run(quick, out_dir, log, ablation=False):
+        from .cases.dike import MODEL_NAMES, comparison_rows, fem_dike, run_sph_dike
+        from .geometry import default_geometry
+        from .results import atomic_write_text
+        g = default_geometry()
+        case = "dike_groundwater" if groundwater else "dike_dry"
+        sol, fem_prof, fem_s = fem_dike(g, groundwater)
+        prof_dir = Path(out_dir) / "profiles"
+        prof_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(prof_dir / f"{case}_fem_sections_fine.csv", fem_prof.to_csv(index=False))
+        corrections = ["none", "both"] + (["shepard", "gradient"] if ablation else [])
+        rows, info, results = [], {"fem_s": fem_s, "sph": {}}, {}
+        dx = 0.02 if quick else None
+        for corr in corrections:
+            r = run_sph_dike(g, groundwater, corr, dx=dx, log=None)
+            model = MODEL_NAMES[corr]
+            rows += comparison_rows(case, model, r, fem_prof, g.section_x)
+            atomic_write_text(prof_dir / f"{case}_{model}_sections.csv", r.profiles.to_csv(index=False))
+            atomic_write_text(prof_dir / f"{case}_{model}_sections_current.csv", r.profiles_current.to_csv(index=False))
+            l2 = [x["value"] for x in rows if x["model"] == model and x["metric"] == "rel_l2_vs_fem"
+                  and x["quantity"] == ("syy_eff" if groundwater else "syy")]
+            log(f"  {case} {model}: settle {r.settle_measure:.2g} ({'settled' if r.converged else 'NOT settled'}), "
+                f"{r.steps} steps, {r.wall_s:.0f} s; syy rel L2 vs FEM per section: "
+                + ", ".join(f"{v:.2%}" for v in l2))
+            info["sph"][model] = {"counts": r.counts, "dx": r.dx, "steps": r.steps, "wall_s": r.wall_s,
+                                  "settle_measure": r.settle_measure, "converged": r.converged}
+            results[corr] = r
+        try:
+            from . import figures_dike
+            figures_dike.dike_figures(case, sol, fem_prof, results, g, Path(out_dir) / "figures")
+        except (ImportError, AttributeError) as e:
+            log(f"  (dike figures not drawn: {e})")
+        return rows, info
+    return run
+
+
 def _optional(module, func="run_all"):
     """A case provided by a module that returns rows (and optionally a manifest dict)."""
-    def run(quick, out_dir, log):
+    def run(quick, out_dir, log, ablation=False):
         mod = importlib.import_module(module)
-        out = getattr(mod, func)(quick=quick, out_dir=Path(out_dir))
+        kw = {"ablation": True} if ablation else {}
+        out = getattr(mod, func)(quick=quick, out_dir=Path(out_dir), **kw)
         if isinstance(out, tuple):
             return out
         return out, {}
@@ -78,10 +116,13 @@ CASES = {
     "sph_poiseuille": _poiseuille,
     "dam_break": _optional("verification.cases.dam_break"),
     "sph_columns": _optional("verification.cases.columns"),
+    "dike_dry": _dike(False),
+    "dike_groundwater": _dike(True),
 }
+ABLATION_AWARE = {"dike_dry", "dike_groundwater", "dam_break"}
 
 
-def run_suite(names=None, quick=False, out_dir=None, log=print):
+def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False):
     out_dir = Path(out_dir) if out_dir is not None else REPORTS_DIR
     out_dir.mkdir(parents=True, exist_ok=True)
     names = list(CASES) if not names else names
@@ -97,7 +138,10 @@ def run_suite(names=None, quick=False, out_dir=None, log=print):
         log(f"[verify] {name} ...")
         t0 = time.perf_counter()
         try:
-            rows, info = fn(quick, out_dir, log)
+            if ablation and name in ABLATION_AWARE:
+                rows, info = fn(quick, out_dir, log, ablation=True)
+            else:
+                rows, info = fn(quick, out_dir, log)
         except ModuleNotFoundError as e:
             log(f"[verify] {name}: skipped ({e})")
             summary.append((name, "skipped", 0.0, 0))
