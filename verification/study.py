@@ -260,13 +260,14 @@ def summary_figure(df: pd.DataFrame, names, path, quantity="syy"):
                 ax.plot(g.i, 100 * g.value, label=m.replace("sph_", "SPH "), **style.get(m, {}))
             ax.axhline(2.0, color="0.5", lw=0.8, ls=":")
             ax.set_xticks(range(len(variants)), ticks, fontsize=7)
-            ax.set_ylim(bottom=0)
+            ax.set_xlim(-0.3, len(variants) - 0.7)
             ax.set_title(f"{case}, section {s}", fontsize=9)
             ax.grid(alpha=0.3, which="both")
             if s == 1:
                 ax.set_ylabel(f"rel. L2 of {quantity} vs FEM [%]", fontsize=8)
             if r == len(cases) - 1:
                 ax.set_xlabel(f"{names[0]} {field_unit(names[0])}" if len(names) == 1 else "variant", fontsize=8)
+    axes[0, 0].set_ylim(0, 1.08 * max(2.0, 100 * float(d.value.max())))   # shared by all panels
     axes[0, 0].legend(fontsize=7, title="dotted: 2 % goal", title_fontsize=7)
     dx = df.dx.iloc[0]
     fig.suptitle(f"Geometry study: {quantity} (SPH at initial positions, dx = {dx:g} m) against FEM", fontsize=10)
