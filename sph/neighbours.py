@@ -1,7 +1,7 @@
 """Cell-linked-list neighbour search (Hockney & Eastwood 1988; Monaghan 1992), 2D and 3D.
 
-Cells have the size of the list radius (kernel support 2h plus a Verlet skin), so every
-neighbour of a particle lies in its own or one of the 3^d adjacent cells: the search is O(N).
+Cells have half the size of the list radius (kernel support 2h plus a Verlet skin), so every
+neighbour of a particle lies within two cells of its own: the search is O(N).
 The result is a compressed neighbour list (CSR): the neighbours of particle i are
 ``index[start[i]:start[i + 1]]``, in a fixed order (cells scanned in a fixed order, particles
 within a cell in index order), so every sum over neighbours is deterministic. Pairs of two
@@ -17,6 +17,10 @@ import numpy as np
 from numba import njit, prange
 
 from .vec import pair_vector
+
+# Cells of radius / REACH: a particle scans (2 REACH + 1)^d cells. REACH = 2 scans a volume of
+# (2.5 r)^3 instead of (3 r)^3 in 3D (42% fewer candidate pairs), for more, smaller cells.
+REACH = 2
 
 
 @njit(cache=True, inline="always")
@@ -82,29 +86,31 @@ def _wrap_cell(c, n, periodic):
 @njit(cache=True)
 def _scan(i, x, keys, cell_start, cell_particles, cell_useful, ncell, radius2, box, periodic, kind, skip_kind,
           out, write, room):
-    """Visit the 3^d cells around particle i; count its neighbours, and store them at
-    out[write:] (write >= 0) while fewer than ``room`` have been found."""
+    """Visit the (2 reach + 1)^d cells around particle i; count its neighbours, and store them
+    at out[write:] (write >= 0) while fewer than ``room`` have been found."""
     dim = x.shape[1]
+    reach = REACH
+    span = 2 * reach + 1
     key = keys[i]
     cx = key % ncell[0]
     cy = (key // ncell[0]) % ncell[1]
     cz = key // (ncell[0] * ncell[1]) if dim == 3 else 0
-    nz = 3 if dim == 3 else 1
+    nz = span if dim == 3 else 1
     skip_self_kind = kind[i] == skip_kind
     count = 0
     for oz in range(nz):
         if dim == 3:
-            kz = _wrap_cell(cz + oz - 1, ncell[2], periodic[2])
+            kz = _wrap_cell(cz + oz - reach, ncell[2], periodic[2])
             if kz < 0:
                 continue
         else:
             kz = 0
-        for oy in range(3):
-            ky = _wrap_cell(cy + oy - 1, ncell[1], periodic[1])
+        for oy in range(span):
+            ky = _wrap_cell(cy + oy - reach, ncell[1], periodic[1])
             if ky < 0:
                 continue
-            for ox in range(3):
-                kx = _wrap_cell(cx + ox - 1, ncell[0], periodic[0])
+            for ox in range(span):
+                kx = _wrap_cell(cx + ox - reach, ncell[0], periodic[0])
                 if kx < 0:
                     continue
                 c = kx + ncell[0] * (ky + ncell[1] * kz)
@@ -184,20 +190,21 @@ def cell_sort_order(x, lo, cell, ncell):
 
 
 def grid_for(lo, hi, radius, periodic):
-    """Per-axis cell sizes (>= radius) and counts covering [lo, hi].
+    """Per-axis cell sizes (>= radius / REACH) and counts covering [lo, hi].
 
-    A periodic axis is tiled exactly (cell = span / floor(span / radius)); it must hold at
-    least three cells.
+    A periodic axis is tiled exactly; it must hold at least 2 REACH + 1 cells, i.e. be at
+    least about three list radii long.
     """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     periodic = np.asarray(periodic, dtype=np.bool_)
     span = hi - lo
-    nper = np.maximum(1, np.floor(span / radius)).astype(np.int64)
-    cell = np.where(periodic, span / nper, radius).astype(np.float64)
-    ncell = np.where(periodic, nper, np.ceil(span / radius)).astype(np.int64)
+    size = radius / REACH
+    nper = np.maximum(1, np.floor(span / size)).astype(np.int64)
+    cell = np.where(periodic, span / nper, size).astype(np.float64)
+    ncell = np.where(periodic, nper, np.ceil(span / size)).astype(np.int64)
     ncell = np.maximum(ncell, 1)
-    if np.any(periodic & (ncell < 3)):
+    if np.any(periodic & (ncell < 2 * REACH + 1)):
         raise ValueError("periodic axis too short: needs a length of at least 3 list radii "
                          f"(3 x {radius:g} m); got spans {span.tolist()}")
     return cell, ncell
