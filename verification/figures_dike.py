@@ -38,6 +38,17 @@ STYLE = {"fem": dict(color="k", ls="-", lw=1.6),
          "both": dict(color="tab:blue", ls="-", lw=1.3)}
 COMPONENT = {"sxx": 0, "syy": 1, "sxy": 2, "szz": 3}
 KPA = 1e-3
+FIGURE_CAPTIONS = {   # filename stem -> caption, for the report
+    "dike_dry_syy_map": "Dike without groundwater: syy, FEM / SPH uncorrected / SPH corrected, "
+                        "zoom near the bottom boundary (paper figures 8-9)",
+    "dike_dry_sxx_map": "Dike without groundwater: sxx maps (paper figure 11)",
+    "dike_dry_syy_profiles": "Dike without groundwater: syy against depth on sections 1-3 (paper figure 10)",
+    "dike_dry_sxx_profiles": "Dike without groundwater: sxx against depth on sections 1-3",
+    "dike_groundwater_syy_eff_map": "Dike with groundwater: effective syy' maps (paper figure 12)",
+    "dike_groundwater_syy_map": "Dike with groundwater: total syy maps",
+    "dike_groundwater_syy_eff_profiles": "Dike with groundwater: effective syy' on sections 1-3 (paper figure 13)",
+    "dike_groundwater_syy_profiles": "Dike with groundwater: total syy on sections 1-3 (paper figure 13)",
+}
 
 
 def quantity_label(q: str, total=False) -> str:
@@ -195,6 +206,12 @@ def make_dike_figures(case: str, geometry, fem_sol, fem_prof, sph_results: dict,
         paths.append(profile_figure(fem_prof, sph_results, g, q, out / f"{case}_{q}_profiles.png", label=lab,
                                     title=f"Dike {where}: {lab} on sections 1-3 (dotted line: dike base)"))
     return paths
+
+
+def dike_figures(case, fem_sol, fem_prof, sph_results: dict, geometry, out_dir=None) -> list[Path]:
+    """``make_dike_figures`` in the argument order of ``verification.suite`` (extra SPH
+    corrections in ``sph_results``, e.g. the ablation's, are not drawn)."""
+    return make_dike_figures(case, geometry, fem_sol, fem_prof, sph_results, out_dir)
 
 
 def main(argv=None):
