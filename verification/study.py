@@ -7,7 +7,8 @@ re-validates it; invalid combinations are listed (``invalid_variants.csv`` and t
 skipped. Unknown field names or values that are not numbers raise ``ValueError`` at once, and
 so does a study where no variant is valid (the message names the field and the allowed range).
 When ``section_x`` is not varied and the base uses the default sections, each variant gets its
-own default sections (crest centre, landside mid-slope, near the toe).
+own default sections (crest centre, landside mid-slope, near the toe). SPH runs at ``--dx`` and
+the FEM at its default element size unless ``particle_spacing`` / ``element_size`` is varied.
 
 Each variant runs the FEM reference and SPH (``--model`` none/both, default both) for each case
 (``dike_dry`` and, by default when a water field is varied, ``dike_groundwater``), one Dask task
@@ -132,12 +133,13 @@ def _task_env():
         numba.set_num_threads(n0)
 
 
-def fem_task(geometry: DikeGeometry, groundwater: bool):
-    """FEM section profiles (the solution itself does not pickle) and wall time."""
+def fem_task(geometry: DikeGeometry, groundwater: bool, element_size=None):
+    """FEM section profiles (the solution itself does not pickle), wall time and dofs."""
     from .cases.dike import fem_dike
+    kw = {} if element_size is None else {"element_size": element_size}
     with _task_env():
-        _, prof, seconds = fem_dike(geometry, groundwater)
-    return prof, seconds
+        sol, prof, seconds = fem_dike(geometry, groundwater, **kw)
+    return prof, seconds, int(getattr(sol, "n_dofs", 0))
 
 
 def sph_task(geometry: DikeGeometry, groundwater: bool, correction: str, dx: float):
@@ -150,9 +152,9 @@ def rows_task(params: dict, case: str, correction: str, geometry: DikeGeometry, 
     """Metrics rows of one SPH run against its FEM reference, with the variant columns."""
     from .cases.dike import MODEL_NAMES, comparison_rows
     from .results import metric_row
-    prof, fem_s = fem
+    prof, fem_s, n_dofs = fem
     rows = comparison_rows(case, MODEL_NAMES[correction], sph, prof, geometry.section_x)
-    rows.append(metric_row(case, "fem", "fem_wall_s", fem_s, "s"))
+    rows += [metric_row(case, "fem", "fem_wall_s", fem_s, "s"), metric_row(case, "fem", "n_dofs", n_dofs, "-")]
     extra = {**params, "variant": _label(params), "section_x": ",".join(f"{s:.4g}" for s in geometry.section_x),
              "dx": sph.dx}
     return [{**extra, **r} for r in rows]
@@ -198,6 +200,11 @@ def run_study(variants: dict, cases=("dike_dry",), dx=0.02, scheduler=None, out_
     valid, invalid = build_variants(variants, base)
     for p, r in invalid:
         log(f"study: skipped invalid variant {_label(p)}: {r}")
+    if set(variants) & set(WATER_FIELDS) and "dike_groundwater" not in cases:
+        log("study: note: a water field is varied but only the dry case runs (it ignores the water)")
+    # the geometry's own resolution fields count when they are varied; else the study's dx and
+    # the FEM default element size
+    own_dx, own_h = "particle_spacing" in variants, "element_size" in variants
     t0 = time.perf_counter()
     rows, failed = [], []
     with _client(scheduler, n_workers) as client:
@@ -205,9 +212,9 @@ def run_study(variants: dict, cases=("dike_dry",), dx=0.02, scheduler=None, out_
         for params, g in valid:
             for case in cases:
                 gw = case == "dike_groundwater"
-                fem = client.submit(fem_task, g, gw, pure=False)
+                fem = client.submit(fem_task, g, gw, g.element_size if own_h else None, pure=False)
                 for m in models:
-                    sph = client.submit(sph_task, g, gw, m, float(dx), pure=False)
+                    sph = client.submit(sph_task, g, gw, m, g.particle_spacing if own_dx else float(dx), pure=False)
                     futs[client.submit(rows_task, params, case, m, g, fem, sph, pure=False)] = (params, case, m)
         n = len(futs)
         log(f"study: {len(valid)} variant(s) x {len(cases)} case(s) x {len(models)} SPH model(s) = {n} runs")
@@ -269,8 +276,8 @@ def summary_figure(df: pd.DataFrame, names, path, quantity="syy"):
                 ax.set_xlabel(f"{names[0]} {field_unit(names[0])}" if len(names) == 1 else "variant", fontsize=8)
     axes[0, 0].set_ylim(0, 1.08 * max(2.0, 100 * float(d.value.max())))   # shared by all panels
     axes[0, 0].legend(fontsize=7, title="dotted: 2 % goal", title_fontsize=7)
-    dx = df.dx.iloc[0]
-    fig.suptitle(f"Geometry study: {quantity} (SPH at initial positions, dx = {dx:g} m) against FEM", fontsize=10)
+    dxs = ", ".join(f"{v:g}" for v in sorted(df.dx.unique()))
+    fig.suptitle(f"Geometry study: {quantity} (SPH at initial positions, dx = {dxs} m) against FEM", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
