@@ -171,13 +171,20 @@ def profile_figure(fem_prof, sph_results: dict, geometry, q: str, path, title=""
             ax.plot(particle_values(r, q)[idx] * KPA, top - r.particles["x0"][idx, 1], ".",
                     color=STYLE[c]["color"], ms=3, alpha=0.6, label=LABELS[c] + " (particles)")
         ax.axhline(top - geometry.foundation_depth, color="0.6", lw=0.7, ls=":")
+        wt = float(geometry.water_table_y(geometry.section_x[i - 1]))
+        if np.isfinite(wt) and wt < top:
+            ax.axhline(top - wt, color="tab:cyan", lw=1.0, ls="--", label="phreatic level")
         ax.set_ylim(top * 1.02, -0.01 * top)
         ax.set_title(f"section {i}: x = {geometry.section_x[i - 1]:.3g} m", fontsize=9)
         ax.set_xlabel(f"{label or quantity_label(q)} [kPa], compression negative", fontsize=8)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     axes[0, 0].set_ylabel("depth below ground surface [m]", fontsize=8)
-    h, lab = axes[0, 0].get_legend_handles_labels()
+    handles = {}   # every label once, from whichever section has it
+    for ax in axes[0]:
+        for hh, ll in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(ll, hh)
+    lab, h = list(handles), list(handles.values())
     fig.suptitle(title or f"{q} on sections 1-3 (dotted: dike base)", fontsize=10)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.legend(h, lab, loc="lower center", ncol=len(lab), fontsize=8, frameon=False)
@@ -202,9 +209,11 @@ def make_dike_figures(case: str, geometry, fem_sol, fem_prof, sph_results: dict,
     for q in qs:
         lab = quantity_label(q, total=gw)
         paths.append(map_figure(fem_sol, sph_results, g, q, out / f"{case}_{q}_map.png", label=lab,
-                                title=f"Dike {where}: {lab} (SPH at initial particle positions)"))
+                                title=f"Dike {where}: {lab} (SPH at initial particle positions"
+                                      + ("; dashed cyan: phreatic line)" if gw else ")")))
         paths.append(profile_figure(fem_prof, sph_results, g, q, out / f"{case}_{q}_profiles.png", label=lab,
-                                    title=f"Dike {where}: {lab} on sections 1-3 (dotted line: dike base)"))
+                                    title=f"Dike {where}: {lab} on sections 1-3 (dotted line: dike base"
+                                          + ("; dashed cyan: phreatic level)" if gw else ")")))
     return paths
 
 
