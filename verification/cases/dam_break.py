@@ -53,6 +53,7 @@ from sph import io
 from sph.config import SPHConfig
 from sph.eos import tait_density
 from sph.particles import WALL, WATER, Particles, lattice
+from sph.integrator import SimulationError
 from sph.simulation import Simulation
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
@@ -252,6 +253,8 @@ class DamBreakResult:
     max_penetration: float        # deepest a water particle centre got inside a wall [m] (0: never)
     wall_s: float
     particle_steps_per_s: float
+    steps_done: int = 0           # < steps if the run stopped (SimulationError; see failure)
+    failure: str = ""             # the SimulationError message, "" for a complete run
     configs: dict = field(default_factory=dict)   # step -> dict(x, p) of the water particles
     out_dir: str = ""
 
@@ -320,8 +323,19 @@ def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=ST
     if series is not None:
         sim.write_snapshot(series)
     t0 = time.perf_counter()
-    sim.run(steps, callback=sample, every=every, snapshots=series, snapshot_every=snapshot_every,
-            progress=progress, label=label)
+    failure = ""
+    try:
+        sim.run(steps, callback=sample, every=every, snapshots=series, snapshot_every=snapshot_every,
+                progress=progress, label=label)
+    except SimulationError as e:   # keep what was measured up to the failure (metrics over it)
+        failure = str(e)
+        log(f"[{label}] run stopped at step {sim.step_count}: {failure}")
+        try:
+            sample(sim)
+            if series is not None:
+                sim.write_snapshot(series)
+        except Exception as e2:  # a state with NaN cannot be measured
+            log(f"[{label}] could not sample the stopped state: {e2!r}")
     wall_s = time.perf_counter() - t0
     t = np.array(rec["t"])
     X = np.array(rec["X"])
@@ -345,7 +359,8 @@ def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=ST
         mean_abs_dH=float(dH.mean()) if dH.size else float("nan"),
         order_measure=float(rec["order"][-1]), mass_change=float((mass1 - mass0) / mass0),
         max_outside=int(max(rec["outside"])), max_penetration=float(max(rec["pen"])), wall_s=wall_s,
-        particle_steps_per_s=Pf.n * steps / wall_s if wall_s > 0 else float("nan"),
+        particle_steps_per_s=Pf.n * sim.step_count / wall_s if wall_s > 0 else float("nan"),
+        steps_done=sim.step_count, failure=failure,
         configs=configs, out_dir=str(out) if out is not None else "")
     log(f"[{label}] done in {wall_s:.1f} s ({res.particle_steps_per_s:.3g} particle-steps/s): "
         f"mean|dZ| = {res.mean_abs_dZ:.3f}, max|dZ| = {res.max_abs_dZ:.3f} (T <= 3), "
@@ -392,7 +407,7 @@ def _code_version() -> str:
 
 
 SCALARS = ("n2", "correction", "resolution", "dx", "c0", "n_water", "n_wall", "steps", "mean_abs_dZ",
-           "max_abs_dZ", "mean_abs_dH", "order_measure", "mass_change", "max_outside", "max_penetration", "wall_s",
+           "max_abs_dZ", "mean_abs_dH", "order_measure", "mass_change", "max_outside", "max_penetration", "steps_done", "failure", "wall_s",
            "particle_steps_per_s", "out_dir")
 
 
@@ -403,6 +418,8 @@ def load_result(out) -> DamBreakResult:
     d = json.loads((out / "result.json").read_text())
     d.setdefault("max_penetration", float("nan"))   # written by an earlier version
     d.pop("code_version", None)
+    d.setdefault("steps_done", d["steps"])
+    d.setdefault("failure", "")
     t, X, eta = (np.array(d.pop(k)) for k in ("t", "X", "eta"))
     order = np.array(d.pop("order"))
     n2 = int(d["n2"])
@@ -424,6 +441,7 @@ def metrics_rows(results):
                  metric_row(r.case, r.model, "mean_abs_dH", r.mean_abs_dH, "-", "height"),
                  metric_row(r.case, r.model, "order_measure", r.order_measure, "-", "nn_distance_cv"),
                  metric_row(r.case, r.model, "max_wall_penetration_dx", r.max_penetration / r.dx, "dx"),
+                 metric_row(r.case, r.model, "steps_completed", r.steps_done, "-"),
                  metric_row(r.case, r.model, "n_water", r.n_water, "-"),
                  metric_row(r.case, r.model, "wall_s", r.wall_s, "s"),
                  metric_row(r.case, r.model, "particle_steps_per_s", r.particle_steps_per_s, "1/s")]
