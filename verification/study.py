@@ -14,7 +14,8 @@ Each variant runs the FEM reference and SPH (``--model`` none/both, default both
 (``dike_dry`` and, by default when a water field is varied, ``dike_groundwater``), one Dask task
 per run; the comparison rows of ``verification.cases.dike.comparison_rows`` are gathered, the
 variant parameters added as columns, sorted, and written to ``OUT/study_metrics.csv`` with a
-summary figure ``OUT/study_syy_rel_l2.png`` (relative L2 of syy against FEM per section).
+summary figure ``OUT/study_syy_rel_l2.png`` (relative L2 of syy against FEM per section; also
+``study_syy_eff_rel_l2.png`` for the effective stress when the groundwater case runs).
 
 Scheduler: a ``LocalCluster`` (processes, 2 workers x 1 thread, ``NUMBA_NUM_THREADS=1``) by
 default, or ``--scheduler ADDRESS`` for an existing cluster. Every task is deterministic (each
@@ -243,6 +244,8 @@ def run_study(variants: dict, cases=("dike_dry",), dx=0.02, scheduler=None, out_
                 [{"variant": _label(p), "reason": r} for p, r in skipped]).to_csv(index=False))
         if figure:
             summary_figure(df, names, out / "study_syy_rel_l2.png")
+            if "dike_groundwater" in cases:   # effective stress, dry case shown too (equal to total there)
+                summary_figure(df, names, out / "study_syy_eff_rel_l2.png", quantity="syy_eff")
     log(f"study: {len(df)} rows, {len(failed)} failed run(s), {time.perf_counter() - t0:.0f} s")
     return df
 
@@ -253,6 +256,7 @@ def summary_figure(df: pd.DataFrame, names, path, quantity="syy"):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     d = df[(df.metric == "rel_l2_vs_fem") & (df.quantity == quantity)]
+    qlab = f"effective {quantity[:-4]}'" if quantity.endswith("_eff") else quantity
     cases = sorted(d.case.unique())
     variants = d.drop_duplicates("variant")[list(names) + ["variant"]].sort_values(list(names))["variant"].tolist()
     xs = {v: i for i, v in enumerate(variants)}
@@ -271,13 +275,13 @@ def summary_figure(df: pd.DataFrame, names, path, quantity="syy"):
             ax.set_title(f"{case}, section {s}", fontsize=9)
             ax.grid(alpha=0.3, which="both")
             if s == 1:
-                ax.set_ylabel(f"rel. L2 of {quantity} vs FEM [%]", fontsize=8)
+                ax.set_ylabel(f"rel. L2 of {qlab} vs FEM [%]", fontsize=8)
             if r == len(cases) - 1:
                 ax.set_xlabel(f"{names[0]} {field_unit(names[0])}" if len(names) == 1 else "variant", fontsize=8)
     axes[0, 0].set_ylim(0, 1.08 * max(2.0, 100 * float(d.value.max())))   # shared by all panels
     axes[0, 0].legend(fontsize=7, title="dotted: 2 % goal", title_fontsize=7)
     dxs = ", ".join(f"{v:g}" for v in sorted(df.dx.unique()))
-    fig.suptitle(f"Geometry study: {quantity} (SPH at initial positions, dx = {dxs} m) against FEM", fontsize=10)
+    fig.suptitle(f"Geometry study: {qlab} (SPH at initial positions, dx = {dxs} m) against FEM", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
