@@ -144,7 +144,7 @@ def map_figure(fem_sol, sph_results: dict, geometry, q: str, path, title="", zoo
             if row == len(models) - 1:
                 ax.set_xlabel("x [m]", fontsize=8)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    cb = fig.colorbar(sm, ax=axes, orientation="vertical", fraction=0.025, pad=0.01, extend="both")
+    cb = fig.colorbar(sm, ax=axes, orientation="vertical", fraction=0.025, pad=0.025, extend="both")
     cb.set_label(f"{label or quantity_label(q)} [kPa] (tension positive)", fontsize=9)
     cb.ax.tick_params(labelsize=7)
     fig.suptitle(title or f"{q}: FEM, SPH uncorrected, SPH corrected (initial particle positions)", fontsize=10)
