@@ -176,7 +176,9 @@ def mesh_outline(outline: dict, element_size: float, msh_path: str | os.PathLike
 
     own = not gmsh.isInitialized()
     if own:
-        gmsh.initialize(readConfigFiles=False)
+        # interruptible=False: no SIGINT handler, so meshing also works off the main thread
+        # (Dask workers run tasks in threads).
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("sphfem")

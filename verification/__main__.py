@@ -1,4 +1,4 @@
-"""Command line: ``python -m verification {verify,bench} [options]``."""
+"""Command line: ``python -m verification {verify,study,bench} [options]``."""
 from __future__ import annotations
 
 import argparse
@@ -8,6 +8,9 @@ import sys
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     cmd = argv.pop(0) if argv else "verify"
+    if cmd == "study":
+        from .study import main as study_main
+        return study_main(argv)
     if cmd == "bench":
         from .bench import main as bench_main
         return bench_main(argv)
@@ -23,7 +26,7 @@ def main(argv=None):
         a = ap.parse_args(argv)
         run_suite(a.case, quick=a.quick, out_dir=a.out, ablation=a.ablation)
         return 0
-    print(f"unknown command {cmd!r}; use 'verify' or 'bench'", file=sys.stderr)
+    print(f"unknown command {cmd!r}; use 'verify', 'study' or 'bench'", file=sys.stderr)
     return 2
 
 

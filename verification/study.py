@@ -31,7 +31,6 @@ import itertools
 import logging
 import os
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -115,22 +114,13 @@ def _label(params) -> str:
 # ----------------------------------------------------------------------------- tasks
 @contextlib.contextmanager
 def _task_env():
-    """One numba thread (deterministic, fast here) and gmsh off the main thread.
-
-    gmsh.initialize installs a SIGINT handler unless ``interruptible=False``, which fails in
-    the worker threads Dask runs tasks on.
-    """
-    import gmsh
+    """One numba thread per task (deterministic, and fast for these sizes)."""
     import numba
     n0 = numba.get_num_threads()
     numba.set_num_threads(1)
-    orig = gmsh.initialize
-    if threading.current_thread() is not threading.main_thread():
-        gmsh.initialize = lambda *a, **k: orig(*a, **{**k, "interruptible": False})
     try:
         yield
     finally:
-        gmsh.initialize = orig
         numba.set_num_threads(n0)
 
 
