@@ -417,7 +417,8 @@ def load_result(out) -> DamBreakResult:
     out = Path(out)
     d = json.loads((out / "result.json").read_text())
     d.setdefault("max_penetration", float("nan"))   # written by an earlier version
-    d.pop("code_version", None)
+    for k in ("code_version", "note"):
+        d.pop(k, None)
     d.setdefault("steps_done", d["steps"])
     d.setdefault("failure", "")
     t, X, eta = (np.array(d.pop(k)) for k in ("t", "X", "eta"))
