@@ -149,13 +149,19 @@ def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic,
     for i in prange(n):
         if kind[i] != layer:
             continue
+        # Terms with L_i (i's side of the pair) are summed uncorrected in (sx, sy, sz) and
+        # multiplied by L_i once after the loop; only j's side needs L_j per pair.
         ax = 0.0
         ay = 0.0
         az = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
         rhoi = rho[i]
         pi_ = p[i] / (rhoi * rhoi)
         vix, viy, viz = load3(v, i, dim)
         eix, eiy, eiz = load3(v_ext, i, dim)
+        ci = c[i]
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if not neighbour_kinds[kind[j]]:
@@ -164,39 +170,53 @@ def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic,
             f = grad_factor(np.sqrt(r2), h, ad)
             if f == 0.0:
                 continue
-            # gi: kernel gradient on particle i's side of the pair, gj: on j's side.
-            if use_correction == 0:
-                gix, giy, giz = f * dx, f * dy, f * dz
-                gjx, gjy, gjz = gix, giy, giz
-            else:
-                lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
-                ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
-                if use_correction == 1:
-                    gix, giy, giz = f * lix, f * liy, f * liz
-                    gjx, gjy, gjz = f * ljx, f * ljy, f * ljz
-                elif use_correction == 2:
-                    gix, giy, giz = 0.5 * f * (lix + ljx), 0.5 * f * (liy + ljy), 0.5 * f * (liz + ljz)
-                    gjx, gjy, gjz = gix, giy, giz
-                else:
-                    gix, giy, giz = f * lix, f * liy, f * liz
-                    gjx, gjy, gjz = gix, giy, giz
             rhoj = rho[j]
             pj_ = p[j] / (rhoj * rhoj)
             vjx, vjy, vjz = load3(v, j, dim)
             # Monaghan (1992) artificial viscosity, active for approaching pairs only.
             vr = (vix - vjx) * dx + (viy - vjy) * dy + (viz - vjz) * dz
-            pi_ij = 0.0
+            hav = 0.0
             if vr < 0.0:
                 mu_ij = h * vr / (r2 + eta2)
-                pi_ij = (-alpha * 0.5 * (c[i] + c[j]) * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
-            # Viscous force, Morris et al. (1997): 2 mu (x_ij . grad W) / (rho_i rho_j (r^2 + eta^2)) v~_ij
-            visc = 2.0 * mu * f * r2 / (rhoi * rhoj * (r2 + eta2))
-            ejx, ejy, ejz = load3(v_ext, j, dim)
+                hav = 0.5 * (-alpha * 0.5 * (ci + c[j]) * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
             mj = m[j]
-            hav = 0.5 * pi_ij
-            ax += mj * (-pi_ * gix - pj_ * gjx - hav * (gix + gjx) + visc * (eix - ejx))
-            ay += mj * (-pi_ * giy - pj_ * gjy - hav * (giy + gjy) + visc * (eiy - ejy))
-            az += mj * (-pi_ * giz - pj_ * gjz - hav * (giz + gjz) + visc * (eiz - ejz))
+            # i's side: -(p_i/rho_i^2 + Pi_ij/2) grad_i; j's side: -(p_j/rho_j^2 + Pi_ij/2) grad_j
+            wi = -mj * f * (pi_ + hav)
+            wj = -mj * f * (pj_ + hav)
+            if use_correction == 0:
+                ax += (wi + wj) * dx
+                ay += (wi + wj) * dy
+                az += (wi + wj) * dz
+            elif use_correction == 1:      # compatible (Bonet & Lok 1999)
+                sx += wi * dx
+                sy += wi * dy
+                sz += wi * dz
+                ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
+                ax += wj * ljx
+                ay += wj * ljy
+                az += wj * ljz
+            elif use_correction == 2:      # pair-averaged (L_i + L_j)/2
+                lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
+                ax += 0.5 * (wi + wj) * (lix + ljx)
+                ay += 0.5 * (wi + wj) * (liy + ljy)
+                az += 0.5 * (wi + wj) * (liz + ljz)
+            else:                          # particle-wise L_i, not conservative
+                sx += (wi + wj) * dx
+                sy += (wi + wj) * dy
+                sz += (wi + wj) * dz
+            if mu > 0.0:
+                # Viscous force, Morris et al. (1997): 2 mu (x_ij . grad W) / (rho_i rho_j (r^2 + eta^2)) v~_ij
+                visc = mj * 2.0 * mu * f * r2 / (rhoi * rhoj * (r2 + eta2))
+                ejx, ejy, ejz = load3(v_ext, j, dim)
+                ax += visc * (eix - ejx)
+                ay += visc * (eiy - ejy)
+                az += visc * (eiz - ejz)
+        if use_correction == 1 or use_correction == 3:
+            lx, ly, lz = matvec(L, i, dim, sx, sy, sz)
+            ax += lx
+            ay += ly
+            az += lz
         dv[i, 0] = ax
         dv[i, 1] = ay
         if dim == 3:
