@@ -452,18 +452,21 @@ def metrics_rows(results):
 QUICK_RESOLUTION = 10
 
 
-def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "both")):
-    """Both columns x both models; figures; metrics rows (case dam_break_3d_n2_<n2>)."""
+def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "both"), ablation=False):
+    """Both columns x both models (plus shepard / gradient alone with ``ablation``); figures in
+    out_dir/figures, per-run series and snapshots in out_dir/dam_break/; metrics rows."""
     out_dir = Path(out_dir)
     res = QUICK_RESOLUTION if quick else 21
+    if ablation:
+        corrections = tuple(corrections) + ("shepard", "gradient")
     results = []
     for n2 in n2s:
         for corr in corrections:
             results.append(run_dam_break(n2=n2, resolution=res, correction=corr,
-                                         out_dir=out_dir / f"dam_break_n2_{n2}_{MODEL_NAMES[corr]}", log=log))
+                                         out_dir=out_dir / "dam_break" / f"n2_{n2}_{MODEL_NAMES[corr]}", log=log))
     try:
         from verification.figures_dam_break import make_figures
-        make_figures(results, out_dir)
+        make_figures(results, out_dir / "figures")
     except Exception as e:  # figures must never lose the numbers
         log(f"[dam_break] figures failed: {e!r}")
     return metrics_rows(results)
