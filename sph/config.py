@@ -15,9 +15,9 @@ SLIPS = ("no_slip", "free_slip")
 MOMENTUM_CORRECTIONS = ("compatible", "symmetric", "particle", "off")
 
 
-def _require(cond: bool, name: str, allowed: str, value) -> None:
+def _require(cond: bool, name: str, allowed: str, value, what: str = "parameter") -> None:
     if not cond:
-        raise ValueError(f"parameter '{name}' must be {allowed} (got {value!r})")
+        raise ValueError(f"{what} '{name}' must be {allowed} (got {value!r})")
 
 
 def _finite(x) -> bool:

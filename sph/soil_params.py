@@ -8,18 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import partial
 
+from .config import _finite
+from .config import _require as _require_parameter
 
-def _require(cond: bool, name: str, allowed: str, value) -> None:
-    if not cond:
-        raise ValueError(f"soil parameter '{name}' must be {allowed} (got {value!r})")
-
-
-def _finite(x) -> bool:
-    try:
-        return math.isfinite(float(x))
-    except (TypeError, ValueError):
-        return False
+_require = partial(_require_parameter, what="soil parameter")
 
 
 @dataclass(frozen=True)
