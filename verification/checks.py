@@ -43,6 +43,10 @@ CHECKS = [
     # Dam break (issue 4)
     *[Check(c, "sph_corrected", "mean_abs_dZ", 0.15, f"{c}: corrected front mean |dZ| <= 0.15 (T <= 3)")
       for c in ("dam_break_3d_n2_2", "dam_break_3d_n2_1")],
+    *[Check(c, m, "steps_completed", 3000, f"{c}: {m} completes the paper's 3000 steps", op=">=")
+      for c in ("dam_break_3d_n2_2", "dam_break_3d_n2_1") for m in ("sph_uncorrected", "sph_corrected")],
+    *[Check(c, m, "max_wall_penetration_dx", 1.0, f"{c}: {m} water stays out of the walls (< 1 dx deep)")
+      for c in ("dam_break_3d_n2_2", "dam_break_3d_n2_1") for m in ("sph_uncorrected", "sph_corrected")],
     # Soil columns (issue 5)
     *[Check("sph_column_dry", m, "syy_rms_rel_err", 0.01, f"dry column E = 10 MPa syy RMS <= 1% ({m})")
       for m in ("sph_uncorrected", "sph_corrected")],
@@ -75,7 +79,7 @@ def evaluate(metrics: pd.DataFrame) -> pd.DataFrame:
             value, status = float("nan"), "not run"
         else:
             value = float(vals.max()) if c.op == "<=" else float(vals.min())
-            ok = value <= c.limit if c.op == "<=" else value > c.limit
+            ok = {"<=": value <= c.limit, ">": value > c.limit, ">=": value >= c.limit}[c.op]
             status = "pass" if ok else "FAIL"
         out.append({"check": c.what, "value": value, "limit": f"{c.op} {c.limit:g}", "status": status})
     return pd.DataFrame(out)
