@@ -462,7 +462,8 @@ def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "b
     results = []
     for n2 in n2s:
         for corr in corrections:
-            results.append(run_dam_break(n2=n2, resolution=res, correction=corr,
+            # --quick is a smoke run: coarse and half the paper's steps (T up to about 2)
+            results.append(run_dam_break(n2=n2, resolution=res, correction=corr, steps=STEPS // 2 if quick else STEPS,
                                          out_dir=out_dir / "dam_break" / f"n2_{n2}_{MODEL_NAMES[corr]}", log=log))
     try:
         from verification.figures_dam_break import make_figures
