@@ -13,7 +13,7 @@ Stress is stored tension-positive as (xx, yy, xy, zz) for the plane-strain skele
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 

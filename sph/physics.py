@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import boundary, correction, eos, water
-from .particles import SOIL, WALL, WATER
+from .particles import WALL, WATER
 
 # neighbour masks indexed by kind (WATER, SOIL, WALL)
 WATER_AND_WALL = np.array([True, False, True])

@@ -26,7 +26,6 @@ from numba import njit, prange
 
 from .correction import invert_correction_matrix
 from .kernels import grad_factor, kernel_factor
-from .neighbours import displacement
 from .vec import load3, matvec, pair_vector
 
 

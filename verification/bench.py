@@ -9,7 +9,6 @@ Prints and writes ``reports/bench.json`` (keys in design.md). Definitions:
 from __future__ import annotations
 
 import argparse
-import math
 import resource
 import subprocess
 import time

@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sph import io
 from sph.config import SPHConfig
@@ -56,48 +55,17 @@ from sph.particles import WALL, WATER, Particles, lattice
 from sph.integrator import SimulationError
 from sph.simulation import Simulation
 
-DATA_DIR = Path(__file__).resolve().parents[1] / "data"
-MODEL_NAMES = {"none": "sph_uncorrected", "both": "sph_corrected"}
-MIN_FRONT_NEIGHBOURS = 4
+from .dam_break_measures import (LAYERS, _outside_tank, compare, experiment_front, experiment_height,
+                                 front_and_height, order_measure)
+
+MODEL_NAMES = {"none": "sph_uncorrected", "both": "sph_corrected", "shepard": "sph_shepard",
+               "gradient": "sph_gradient"}
 L_DEFAULT = 0.1
 G = 9.81
 RHO0 = 1000.0
 MU = 1.0e-3
 DT = 1.0e-4
 STEPS = 3000
-LAYERS = 3
-
-
-# --------------------------------------------------------------------------------------- data
-def read_experiment(name: str, n2: int):
-    """Columns of ``verification/data/martin_moyce_1952_<name>.csv`` for one n2 (comments '#')."""
-    path = DATA_DIR / f"martin_moyce_1952_{name}.csv"
-    with open(path) as f:
-        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
-    head, body = rows[0], [r for r in rows[1:] if r]
-    a = np.array([[float(c) for c in r] for r in body])
-    a = a[a[:, 0] == n2]
-    return {head[k]: a[:, k] for k in range(1, len(head))}
-
-
-def experiment_front(n2: int):
-    d = read_experiment("front", n2)
-    return d["T"], d["Z"]
-
-
-def experiment_height(n2: int):
-    d = read_experiment("height", n2)
-    return d["tau"], d["H"]
-
-
-def compare(t_model, y_model, t_exp, y_exp, t_max=None):
-    """|model - experiment| at the model's times inside the data's range (and t <= t_max)."""
-    t_model, y_model = np.asarray(t_model), np.asarray(y_model)
-    hi = t_exp.max() if t_max is None else min(t_exp.max(), t_max)
-    sel = (t_model >= t_exp.min()) & (t_model <= hi)
-    if not sel.any():
-        return np.array([])
-    return np.abs(y_model[sel] - np.interp(t_model[sel], t_exp, y_exp))
 
 
 # ------------------------------------------------------------------------------------- set-up
@@ -183,48 +151,6 @@ def make_config(info, domain_lo, domain_hi, periodic, correction):
                      correction=correction, density_reinit_every=20, wall_slip="no_slip", periodic=periodic)
 
 
-# ----------------------------------------------------------------------------------- measures
-def _non_isolated(pts, dx, box=None):
-    if len(pts) == 0:
-        return np.zeros(0, dtype=bool)
-    tree = cKDTree(pts, boxsize=box)
-    counts = np.array([len(c) for c in tree.query_ball_point(pts, 1.5 * dx)]) - 1
-    return counts >= MIN_FRONT_NEIGHBOURS
-
-
-def _periodic_box(x, info):
-    """(shifted points, boxsize) for cKDTree: periodic in y unless there are side walls."""
-    if info["side_walls"]:
-        return x, None
-    big = 1e3
-    shifted = x.copy()
-    shifted[:, 0] += 1.0
-    shifted[:, 2] += 1.0
-    shifted[:, 1] = np.mod(shifted[:, 1], info["W"])
-    return shifted, np.array([big, info["W"], big])
-
-
-def front_and_height(xw, info):
-    """(X, eta): front position and residual height at the back wall (module doc)."""
-    dx = info["dx"]
-    xs, box = _periodic_box(xw, info)
-    near_floor = xw[:, 2] < 2 * dx
-    ok = _non_isolated(xs[near_floor], dx, box)
-    X = float(xw[near_floor][ok, 0].max() + 0.5 * dx) if ok.any() else float("nan")
-    near_back = xw[:, 0] < 2 * dx
-    ok = _non_isolated(xs[near_back], dx, box)
-    eta = float(xw[near_back][ok, 2].max() + 0.5 * dx) if ok.any() else 0.0
-    return X, eta
-
-
-def order_measure(xw, info):
-    """Coefficient of variation of the nearest-neighbour distance of the water particles."""
-    xs, box = _periodic_box(xw, info)
-    d, _ = cKDTree(xs, boxsize=box).query(xs, k=2)
-    nn = d[:, 1]
-    return float(nn.std() / nn.mean())
-
-
 # ---------------------------------------------------------------------------------------- run
 @dataclass
 class DamBreakResult:
@@ -265,20 +191,6 @@ class DamBreakResult:
     @property
     def model(self):
         return MODEL_NAMES.get(self.correction, f"sph_{self.correction}")
-
-
-def _wall_depth(xw, info):
-    """Per water particle: how far its centre lies inside the floor/back/far (side) walls [m]."""
-    depth = np.maximum.reduce([-xw[:, 2], -xw[:, 0], xw[:, 0] - info["length"]])
-    if info["side_walls"]:
-        depth = np.maximum.reduce([depth, -xw[:, 1], xw[:, 1] - info["W"]])
-    return depth
-
-
-def _outside_tank(xw, info):
-    """(particles beyond the walls' outer face, i.e. out of the tank; deepest wall penetration [m])."""
-    depth = _wall_depth(xw, info)
-    return int(np.count_nonzero(depth > LAYERS * info["dx"])), float(max(depth.max(), 0.0))
 
 
 def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=STEPS, log=print,

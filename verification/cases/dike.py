@@ -28,7 +28,7 @@ from fem_reference.dike import SoilParameters, section_profiles, solve_dike
 from sph import physics
 from sph.config import SPHConfig
 from sph.geostatic import settle
-from sph.particles import SOIL, WALL, WATER
+from sph.particles import SOIL
 from sph.simulation import Simulation
 from sph.soil import SoilRates
 from sph.soil_params import SoilParams

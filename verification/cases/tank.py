@@ -14,7 +14,6 @@ def box_walls(lo, hi, dx, layers, open_top=True, top_extra=0.0):
     """
     lo = np.asarray(lo, float)
     hi = np.asarray(hi, float)
-    dim = lo.size
     t = layers * dx
     top = hi.copy()
     top[-1] = hi[-1] + top_extra if open_top else hi[-1] + t

@@ -1,0 +1,108 @@
+"""Measures of the dam break (Martin & Moyce 1952): experimental data, front position and
+residual height, particle order and wall penetration. Used by ``cases/dam_break.py``.
+
+- Front X: the largest x among water particles within two spacings of the floor that have at
+  least MIN_FRONT_NEIGHBOURS neighbours within 1.5 dx (isolated droplets ignored), plus dx/2.
+- Residual height eta: the same at the back wall (particles within 2 dx of it).
+- Order: coefficient of variation of the nearest-neighbour distance (0 on the initial lattice).
+The experiment is compared at the model's own times, without a time shift.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+MIN_FRONT_NEIGHBOURS = 4
+LAYERS = 3
+
+
+# --------------------------------------------------------------------------------------- data
+def read_experiment(name: str, n2: int):
+    """Columns of ``verification/data/martin_moyce_1952_<name>.csv`` for one n2 (comments '#')."""
+    path = DATA_DIR / f"martin_moyce_1952_{name}.csv"
+    with open(path) as f:
+        rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+    head, body = rows[0], [r for r in rows[1:] if r]
+    a = np.array([[float(c) for c in r] for r in body])
+    a = a[a[:, 0] == n2]
+    return {head[k]: a[:, k] for k in range(1, len(head))}
+
+
+def experiment_front(n2: int):
+    d = read_experiment("front", n2)
+    return d["T"], d["Z"]
+
+
+def experiment_height(n2: int):
+    d = read_experiment("height", n2)
+    return d["tau"], d["H"]
+
+
+def compare(t_model, y_model, t_exp, y_exp, t_max=None):
+    """|model - experiment| at the model's times inside the data's range (and t <= t_max)."""
+    t_model, y_model = np.asarray(t_model), np.asarray(y_model)
+    hi = t_exp.max() if t_max is None else min(t_exp.max(), t_max)
+    sel = (t_model >= t_exp.min()) & (t_model <= hi)
+    if not sel.any():
+        return np.array([])
+    return np.abs(y_model[sel] - np.interp(t_model[sel], t_exp, y_exp))
+
+
+# ----------------------------------------------------------------------------------- measures
+def _non_isolated(pts, dx, box=None):
+    if len(pts) == 0:
+        return np.zeros(0, dtype=bool)
+    tree = cKDTree(pts, boxsize=box)
+    counts = np.array([len(c) for c in tree.query_ball_point(pts, 1.5 * dx)]) - 1
+    return counts >= MIN_FRONT_NEIGHBOURS
+
+
+def _periodic_box(x, info):
+    """(shifted points, boxsize) for cKDTree: periodic in y unless there are side walls."""
+    if info["side_walls"]:
+        return x, None
+    big = 1e3
+    shifted = x.copy()
+    shifted[:, 0] += 1.0
+    shifted[:, 2] += 1.0
+    shifted[:, 1] = np.mod(shifted[:, 1], info["W"])
+    return shifted, np.array([big, info["W"], big])
+
+
+def front_and_height(xw, info):
+    """(X, eta): front position and residual height at the back wall (module doc)."""
+    dx = info["dx"]
+    xs, box = _periodic_box(xw, info)
+    near_floor = xw[:, 2] < 2 * dx
+    ok = _non_isolated(xs[near_floor], dx, box)
+    X = float(xw[near_floor][ok, 0].max() + 0.5 * dx) if ok.any() else float("nan")
+    near_back = xw[:, 0] < 2 * dx
+    ok = _non_isolated(xs[near_back], dx, box)
+    eta = float(xw[near_back][ok, 2].max() + 0.5 * dx) if ok.any() else 0.0
+    return X, eta
+
+
+def order_measure(xw, info):
+    """Coefficient of variation of the nearest-neighbour distance of the water particles."""
+    xs, box = _periodic_box(xw, info)
+    d, _ = cKDTree(xs, boxsize=box).query(xs, k=2)
+    nn = d[:, 1]
+    return float(nn.std() / nn.mean())
+
+
+def _wall_depth(xw, info):
+    """Per water particle: how far its centre lies inside the floor/back/far (side) walls [m]."""
+    depth = np.maximum.reduce([-xw[:, 2], -xw[:, 0], xw[:, 0] - info["length"]])
+    if info["side_walls"]:
+        depth = np.maximum.reduce([depth, -xw[:, 1], xw[:, 1] - info["W"]])
+    return depth
+
+
+def _outside_tank(xw, info):
+    """(particles beyond the walls' outer face, i.e. out of the tank; deepest wall penetration [m])."""
+    depth = _wall_depth(xw, info)
+    return int(np.count_nonzero(depth > LAYERS * info["dx"])), float(max(depth.max(), 0.0))
