@@ -168,6 +168,8 @@ def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False):
         f"{int((checks.status == 'FAIL').sum())} fail, {int((checks.status == 'not run').sum())} not run")
     for _, r in checks[checks.status == "FAIL"].iterrows():
         log(f"  FAIL: {r['check']}: {r['value']:.4g} (limit {r['limit']})")
+    if quick:
+        log("  (--quick: coarse smoke run; the tolerances are those of the full-resolution cases)")
     return summary
 
 
