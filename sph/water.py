@@ -10,8 +10,8 @@
   part of (9), mu lap(v) + mu/3 grad(div v), is discretised as Morris et al. (1997) do for
   mu lap(v) (div v ~ 0 in weakly compressible flow): nesting two SPH first derivatives
   (strain rate, then stress divergence) cannot see the even/odd particle mode, which a
-  Poiseuille test showed growing to 25% of u_max. The strain rate (10) and stress (9) are
-  still computed (output, and the soil skeleton uses the same strain rate).
+  Poiseuille test showed growing to 25% of u_max. The velocity gradient behind eq. (10) is
+  available from the continuity pass on request (``want_grad_v``).
 
 grad~ is grad W with the kernel gradient correction when it is switched on: L_i grad_i W_ij
 in continuity and strain rate (exact velocity gradient of linear fields), and the pair-
@@ -116,24 +116,6 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
                     for b in range(dim):
                         grad_v[i, a, b] = G[a][b]
             drho[i] = -s
-
-
-@njit(parallel=True, cache=True)
-def viscous_stress(grad_v, kind, layer, wall_kind, mu, tau):
-    """Deviatoric viscous stress of eq. (9): tau = 2 mu (eps_dot - tr(eps_dot)/3 I)."""
-    n, dim = grad_v.shape[0], grad_v.shape[1]
-    for i in prange(n):
-        if kind[i] != layer and kind[i] != wall_kind:
-            continue
-        tr = 0.0
-        for a in range(dim):
-            tr += grad_v[i, a, a]
-        for a in range(dim):
-            for b in range(dim):
-                e = 0.5 * (grad_v[i, a, b] + grad_v[i, b, a])
-                if a == b:
-                    e -= tr / 3.0
-                tau[i, a, b] = 2.0 * mu * e
 
 
 @njit(parallel=True, cache=True, fastmath=True)   # measured -12%; see continuity

@@ -14,7 +14,6 @@ class Workspace:
     L: np.ndarray          # gradient correction matrices (identity where off)
     regular: np.ndarray    # True where L_i is a regular inverse
     grad_v: np.ndarray     # velocity gradient dv_a/dx_b
-    tau: np.ndarray        # viscous stress of eq. (9)
     dv: np.ndarray         # acceleration
     drho: np.ndarray       # density rate
     dstress: np.ndarray    # skeleton stress rate (xx, yy, xy, zz)
@@ -30,7 +29,7 @@ class Workspace:
         eye = np.zeros((n, dim, dim))
         eye[:, np.arange(dim), np.arange(dim)] = 1.0
         return cls(p=np.zeros(n), c=np.zeros(n), v_ext=np.zeros((n, dim)), L=eye, regular=np.ones(n, dtype=np.bool_),
-                   grad_v=np.zeros((n, dim, dim)), tau=np.zeros((n, dim, dim)), dv=np.zeros((n, dim)),
+                   grad_v=np.zeros((n, dim, dim)), dv=np.zeros((n, dim)),
                    drho=np.zeros(n), dstress=np.zeros((n, 4)), rho_tmp=np.zeros(n),
                    x_n=np.zeros((n, dim)), v_n=np.zeros((n, dim)), rho_n=np.zeros(n),
                    stress_n=np.zeros((n, 4)))
