@@ -14,8 +14,11 @@ def main(argv=None):
     if cmd == "bench":
         from .bench import main as bench_main
         return bench_main(argv)
+    if cmd == "_worker":       # one case in its own process, started by run_suite
+        from .suite import worker_main
+        return worker_main(argv)
     if cmd == "verify":
-        from .suite import CASES, run_suite
+        from .suite import CASES, default_jobs, run_suite
         ap = argparse.ArgumentParser(prog="python -m verification verify",
                                      description="Run the verification cases and regenerate reports/.")
         ap.add_argument("--quick", action="store_true", help="coarse smoke run of every case")
@@ -23,9 +26,15 @@ def main(argv=None):
         ap.add_argument("--out", default=None, help="output directory (default: reports/)")
         ap.add_argument("--ablation", action="store_true",
                         help="also run the dike and dam-break cases with 'shepard' alone and 'gradient' alone")
+        ap.add_argument("--jobs", "-j", type=int, default=default_jobs(),
+                        help="worker processes, one numba thread each (default: the %(default)s cores here)")
+        ap.add_argument("--progress-every", type=float, default=30.0, metavar="SECONDS",
+                        help="print the progress line at least this often (default %(default)g; 0: only "
+                             "when a case starts or ends)")
         a = ap.parse_args(argv)
-        run_suite(a.case, quick=a.quick, out_dir=a.out, ablation=a.ablation)
-        return 0
+        summary = run_suite(a.case, quick=a.quick, out_dir=a.out, ablation=a.ablation, jobs=a.jobs,
+                            progress_every=a.progress_every)
+        return 1 if any(s[1] == "failed" for s in summary) else 0
     print(f"unknown command {cmd!r}; use 'verify', 'study' or 'bench'", file=sys.stderr)
     return 2
 

@@ -77,9 +77,11 @@ def build_report(out_dir: Path | None = None) -> tuple[Path, Path]:
                _md_table(checks), ""]
     runs = manifest.get("runs", {})
     if runs:
-        md += ["## Runs", "", _md_table(pd.DataFrame(
-            [{"case": k, "wall [s]": v.get("wall_s", float("nan")), "quick": v.get("quick", "")}
-             for k, v in runs.items()])), ""]
+        table = pd.DataFrame([{"case": k, "status": v.get("status", "ok"), "wall [s]": v.get("wall_s", float("nan")),
+                               "quick": v.get("quick", ""), "error": v.get("error", "")} for k, v in runs.items()])
+        if not table["error"].astype(bool).any():
+            table = table.drop(columns=["error"])
+        md += ["## Runs", "", _md_table(table), ""]
     if figures:
         md += ["## Figures", ""]
         for f in figures:

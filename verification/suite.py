@@ -1,15 +1,25 @@
 """The verification suite: named cases, each a function ``run(quick, out_dir) -> rows``.
 
 ``make verify`` runs them all and regenerates reports/. A case is registered here by name;
-its module does the physics set-up, this file only orchestrates.
+its module does the physics set-up, this file only orchestrates: each case (the dam break as
+one unit per column) runs in its own worker process, ``--jobs`` at a time, longest first, and
+this process alone merges their rows into metrics.csv / manifest.json and builds the report.
 """
 from __future__ import annotations
 
 import importlib
 import json
 import math
+import os
 import platform
+import queue
+import subprocess
+import sys
+import tempfile
+import threading
 import time
+import traceback
+from collections import deque
 from dataclasses import asdict
 from pathlib import Path
 
@@ -98,12 +108,12 @@ def _dike(groundwater):
     return run
 
 
-def _optional(module, func="run_all"):
+def _optional(module, func="run_all", **fixed):
     """A case provided by a module that returns rows (and optionally a manifest dict)."""
     def run(quick, out_dir, log, ablation=False):
         mod = importlib.import_module(module)
         kw = {"ablation": True} if ablation else {}
-        out = getattr(mod, func)(quick=quick, out_dir=Path(out_dir), **kw)
+        out = getattr(mod, func)(quick=quick, out_dir=Path(out_dir), **fixed, **kw)
         if isinstance(out, tuple):
             return out
         return out, {}
@@ -115,54 +125,329 @@ CASES = {
     "sph_hydrostatic": _hydrostatic,
     "sph_poiseuille": _poiseuille,
     "dam_break": _optional("verification.cases.dam_break"),
+    # The two dam-break columns as independent units (each column's figures are its own files), so
+    # that the parallel runner can put them on different workers.
+    "dam_break_n2_2": _optional("verification.cases.dam_break", n2s=(2,)),
+    "dam_break_n2_1": _optional("verification.cases.dam_break", n2s=(1,)),
     "sph_columns": _optional("verification.cases.columns"),
     "dike_dry": _dike(False),
     "dike_groundwater": _dike(True),
 }
-ABLATION_AWARE = {"dike_dry", "dike_groundwater", "dam_break"}
+ABLATION_AWARE = {"dike_dry", "dike_groundwater", "dam_break", "dam_break_n2_2", "dam_break_n2_1"}
+# A case the runner always runs as these units (``--case dam_break`` runs both columns).
+UNITS = {"dam_break": ("dam_break_n2_2", "dam_break_n2_1")}
+# Expected wall time [s] of each unit, one numba thread, on the 2-core development VM (full
+# resolution: make verify, serial; --quick: --jobs 2 on a loaded VM, scaled to one free core). Only for scheduling
+# (longest first) and the progress ETA; a previous run's wall time in manifest.json replaces them.
+EXPECTED_S = {
+    False: {"dam_break_n2_2": 1075, "dam_break_n2_1": 600, "dike_groundwater": 374, "sph_hydrostatic": 289,
+            "sph_columns": 76, "dike_dry": 74, "fem": 5, "sph_poiseuille": 2},
+    True: {"dike_groundwater": 80, "dam_break_n2_2": 50, "sph_columns": 38, "dam_break_n2_1": 31, "dike_dry": 15,
+           "fem": 8, "sph_hydrostatic": 6, "sph_poiseuille": 2},
+}
+# Environment of a worker process. One numba thread per worker (the variable must be set before
+# numba is imported, hence a fresh process): results do not depend on the thread count or on the
+# other workers, and N workers on N cores do not oversubscribe. BLAS pools likewise, unless set.
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+WORKER_ENV_DEFAULTS = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+FAIL_ENV = "SPHFEM_VERIFY_FAIL_CASE"   # tests: a worker for this case fails at once (failure handling)
 
 
-def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False):
+def expand_units(names):
+    """Case names -> runnable units, in order, without duplicates."""
+    out = []
+    for n in names:
+        for u in UNITS.get(n, (n,)):
+            if u not in out:
+                out.append(u)
+    return out
+
+
+def default_jobs() -> int:
+    """The cores this process may use (os.cpu_count() where affinity is unknown)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def run_unit(name, quick, out_dir, ablation=False, log=print) -> dict:
+    """Run one case in this process; a dict the parent merges: status, wall_s, rows, info, error."""
+    t0 = time.perf_counter()
+    try:
+        if os.environ.get(FAIL_ENV) == name:
+            raise RuntimeError(f"forced failure ({FAIL_ENV}={name})")
+        fn = CASES[name]
+        if ablation and name in ABLATION_AWARE:
+            rows, info = fn(quick, out_dir, log, ablation=True)
+        else:
+            rows, info = fn(quick, out_dir, log)
+        status, error = "ok", ""
+    except ModuleNotFoundError as e:
+        rows, info, status, error = [], {}, "skipped", str(e)
+    except Exception as e:   # reported to the parent; the other units go on
+        log(traceback.format_exc().rstrip())
+        rows, info, status, error = [], {}, "failed", f"{type(e).__name__}: {e}"
+    return {"name": name, "status": status, "wall_s": time.perf_counter() - t0, "rows": list(rows),
+            "info": info, "error": error}
+
+
+def worker_main(argv) -> int:
+    """``python -m verification _worker NAME --out DIR --result FILE [--quick] [--ablation]``:
+    one unit in its own process; the parent merges the result file (only it writes reports)."""
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m verification _worker")
+    ap.add_argument("name", choices=list(CASES))
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--result", required=True)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--ablation", action="store_true")
+    a = ap.parse_args(argv)
+    res = run_unit(a.name, a.quick, Path(a.out), ablation=a.ablation, log=print)
+    write_json(Path(a.result), res)    # atomic: the parent never reads half a file
+    return 0 if res["status"] != "failed" else 1
+
+
+def _hms(s) -> str:
+    if s is None or not math.isfinite(s):
+        return "?"
+    s = int(round(max(s, 0.0)))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
+
+
+class Progress:
+    """Whole-run progress, weighted by each unit's expected seconds, as plain log lines.
+
+    ETA: the remaining work is scheduled as the runner does it (running units finish first, pending
+    ones go longest-first to the first free worker), with expected times scaled by how the finished
+    units compared with their expectation on this machine today.
+    """
+
+    def __init__(self, expected: dict, jobs: int, width: int = 24):
+        self.expected = dict(expected)
+        self.jobs = jobs
+        self.width = width
+        self.t0 = time.perf_counter()
+        self.done = {}        # name -> actual wall [s]
+        self.running = {}     # name -> start time
+
+    def start(self, name):
+        self.running[name] = time.perf_counter()
+
+    def finish(self, name, wall):
+        self.running.pop(name, None)
+        self.done[name] = wall
+
+    def _speed(self) -> float:
+        exp = sum(self.expected[n] for n in self.done)
+        if exp <= 0 or exp < 0.1 * sum(self.expected.values()):
+            return 1.0    # too little finished to say
+        return min(max(sum(self.done.values()) / exp, 0.5), 2.0)
+
+    def _remaining(self, name, elapsed, k) -> float:
+        """Seconds left of a running unit; one past its expected time gets 15% of its elapsed time
+        (so the ETA keeps growing while it overruns, instead of sticking at 'nearly done')."""
+        return max(k * self.expected[name] - elapsed, 0.15 * elapsed, 2.0)
+
+    def state(self):
+        now = time.perf_counter()
+        k = self._speed()
+        total = sum(self.expected.values()) or 1.0
+        frac = sum(self.expected[n] for n in self.done)
+        free = []
+        for n, t in self.running.items():
+            el = now - t
+            rem = self._remaining(n, el, k)
+            frac += self.expected[n] * el / (el + rem)
+            free.append(rem)
+        free += [0.0] * max(self.jobs - len(free), 0)
+        pending = sorted((n for n in self.expected if n not in self.done and n not in self.running),
+                         key=lambda n: -self.expected[n])
+        for n in pending:
+            free.sort()
+            free[0] += k * self.expected[n]
+        eta = max(free) if (pending or self.running) else 0.0
+        frac /= total
+        if pending or self.running:
+            frac = min(frac, 0.99)     # 100% only when everything has ended
+        return frac, now - self.t0, eta
+
+    def line(self) -> str:
+        frac, elapsed, eta = self.state()
+        fill = int(round(frac * self.width))
+        bar = "#" * fill + "-" * (self.width - fill)
+        now = time.perf_counter()
+        k = self._speed()
+        running = ", ".join(f"{n} {_hms(now - t)}/~{_hms(now - t + self._remaining(n, now - t, k))}"
+                            for n, t in self.running.items())
+        finish = time.strftime("%H:%M", time.localtime(time.time() + eta))
+        return (f"[progress] [{bar}] {100 * frac:3.0f}% | {len(self.done)}/{len(self.expected)} done | "
+                f"elapsed {_hms(elapsed)} | ETA {_hms(eta)} (~{finish})"
+                + (f" | running: {running}" if running else ""))
+
+
+def _expected_seconds(units, quick, manifest) -> dict:
+    table = EXPECTED_S[bool(quick)]
+    out = {}
+    for u in units:
+        prev = manifest.get("runs", {}).get(u, {})
+        if prev.get("quick") == quick and prev.get("status", "ok") == "ok" and prev.get("wall_s", 0) > 0:
+            out[u] = float(prev["wall_s"])
+        else:
+            out[u] = float(table.get(u, 60.0))
+    return out
+
+
+def _run_parallel(units, quick, out_dir, ablation, jobs, expected, log, on_result, progress_every):
+    """Run each unit as a worker process, at most ``jobs`` at once, longest expected first.
+
+    Worker output is forwarded line by line, prefixed with the unit's name. ``on_result(res)`` is
+    called in this process as each unit ends (it merges the results), so a failed or crashed
+    worker costs only its own unit.
+    """
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ)
+    for k, v in WORKER_ENV_DEFAULTS.items():
+        env.setdefault(k, v)
+    env.update(WORKER_ENV)
+    order = sorted(units, key=lambda u: -expected[u])
+    prog = Progress(expected, jobs)
+    lines: queue.Queue = queue.Queue()
+    running = {}
+    width = max(len(u) for u in units)
+
+    def reader(name, stream):
+        for line in stream:
+            lines.put((name, line.rstrip("\n")))
+        lines.put((name, None))
+
+    with tempfile.TemporaryDirectory(prefix="sphfem-verify-") as tmp:
+        try:
+            last = time.perf_counter()
+            while order or running:
+                while order and len(running) < jobs:
+                    name = order.pop(0)
+                    result = Path(tmp) / f"{name}.json"
+                    cmd = [sys.executable, "-m", "verification", "_worker", name, "--out", str(out_dir),
+                           "--result", str(result)] + (["--quick"] if quick else []) + \
+                          (["--ablation"] if ablation else [])
+                    p = subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.PIPE,
+                                         stderr=subprocess.STDOUT, text=True, bufsize=1, errors="replace")
+                    running[name] = {"p": p, "result": result, "t0": time.perf_counter(),
+                                     "tail": deque(maxlen=20)}
+                    threading.Thread(target=reader, args=(name, p.stdout), daemon=True).start()
+                    prog.start(name)
+                    log(f"[verify] {name} started (pid {p.pid}, expected ~{_hms(expected[name])})")
+                    log(prog.line())
+                try:
+                    name, text = lines.get(timeout=1.0)
+                except queue.Empty:
+                    name, text = None, ""
+                if name is not None and text is not None:
+                    running[name]["tail"].append(text)
+                    log(f"{name:>{width}s} | {text}")
+                elif name is not None:      # the worker closed its output: it has ended
+                    r = running.pop(name)
+                    rc = r["p"].wait()
+                    wall = time.perf_counter() - r["t0"]
+                    try:
+                        res = json.loads(r["result"].read_text())
+                    except (OSError, ValueError):
+                        tail = " / ".join(t for t in list(r["tail"])[-3:] if t.strip())
+                        res = {"name": name, "status": "failed", "wall_s": wall, "rows": [], "info": {},
+                               "error": f"worker exited with code {rc} without a result"
+                                        + (f"; last output: {tail}" if tail else "")}
+                    res["process_wall_s"] = wall
+                    prog.finish(name, wall)
+                    on_result(res)
+                    log(prog.line())
+                    last = time.perf_counter()
+                if progress_every and time.perf_counter() - last >= progress_every:
+                    log(prog.line())
+                    last = time.perf_counter()
+        except BaseException:      # Ctrl-C or an error here: stop the workers this runner started
+            for r in running.values():
+                r["p"].terminate()
+            for r in running.values():
+                try:
+                    r["p"].wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    r["p"].kill()
+            raise
+    return prog
+
+
+def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False, jobs=None, progress_every=30.0):
+    """Run the named cases (default: all) as parallel worker processes and regenerate the reports.
+
+    Only this process writes metrics.csv, manifest.json and the report; workers return their rows
+    through a result file. Returns the summary [(unit, status, wall_s, rows, note)].
+    """
     out_dir = Path(out_dir) if out_dir is not None else REPORTS_DIR
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = list(CASES) if not names else names
+    names = list(n for n in CASES if n not in {u for us in UNITS.values() for u in us}) if not names else names
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; known: {', '.join(CASES)}")
+    units = expand_units(names)
     manifest_path = out_dir / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
     manifest.setdefault("runs", {})
-    summary = []
-    for name in names:
-        fn = CASES[name]
-        log(f"[verify] {name} ...")
-        t0 = time.perf_counter()
-        try:
-            if ablation and name in ABLATION_AWARE:
-                rows, info = fn(quick, out_dir, log, ablation=True)
-            else:
-                rows, info = fn(quick, out_dir, log)
-        except ModuleNotFoundError as e:
-            log(f"[verify] {name}: skipped ({e})")
-            summary.append((name, "skipped", 0.0, 0))
-            continue
-        wall = time.perf_counter() - t0
-        write_metrics(rows, out_dir / "metrics.csv")
-        manifest["runs"][name] = {"wall_s": wall, "quick": quick, **info}
-        summary.append((name, "ok", wall, len(rows)))
-        log(f"[verify] {name}: {len(rows)} metrics rows in {wall:.1f} s")
+    expected = _expected_seconds(units, quick, manifest)
+    jobs = default_jobs() if jobs is None else int(jobs)
+    if jobs < 1:
+        raise SystemExit(f"--jobs must be >= 1 (got {jobs})")
+    if jobs > default_jobs():
+        log(f"[verify] note: --jobs {jobs} is more than the {default_jobs()} cores available")
+    jobs = min(jobs, len(units))
+    log(f"[verify] {len(units)} units on {jobs} worker process(es) (NUMBA_NUM_THREADS=1 each), longest first; "
+        f"expected {_hms(sum(expected.values()))} of work" + (" (--quick)" if quick else ""))
+    results = {}
+
+    def merge(res):
+        name = res["name"]
+        results[name] = res
+        if res["status"] == "ok":
+            write_metrics(res["rows"], out_dir / "metrics.csv")
+        if res["status"] != "skipped":
+            manifest["runs"][name] = {"wall_s": res["wall_s"], "quick": quick, "status": res["status"],
+                                      **({"error": res["error"]} if res["error"] else {}), **res["info"]}
+            for case, us in UNITS.items():    # a case now run as units: its old entry is stale
+                if name in us:
+                    manifest["runs"].pop(case, None)
+            write_json(manifest_path, manifest)
+        how = {"ok": f"{len(res['rows'])} metrics rows", "skipped": f"skipped ({res['error']})",
+               "failed": f"FAILED: {res['error']}"}[res["status"]]
+        log(f"[verify] {name}: {how} in {res['wall_s']:.1f} s")
+
+    t0 = time.perf_counter()
+    _run_parallel(units, quick, out_dir, ablation, jobs, expected, log, merge, progress_every)
+    total = time.perf_counter() - t0
+    summary = [(u, results[u]["status"], results[u]["wall_s"], len(results[u]["rows"]), results[u]["error"])
+               for u in units]
     from .bench import commit_id
-    manifest.update({"commit": commit_id(), "python": platform.python_version(), "packages": package_versions()})
+    manifest.update({"commit": commit_id(), "python": platform.python_version(), "packages": package_versions(),
+                     "verify": {"jobs": jobs, "quick": quick, "wall_s": total, "units": units}})
     write_json(manifest_path, manifest)
     from .report import build_report
     md, html_path = build_report(out_dir)
     log("")
-    log(f"{'case':20s} {'status':8s} {'wall [s]':>9s} {'rows':>5s}")
-    for name, status, wall, n in summary:
-        log(f"{name:20s} {status:8s} {wall:9.1f} {n:5d}")
+    log(f"{'case':20s} {'status':8s} {'wall [s]':>9s} {'expected':>9s} {'rows':>5s}  note")
+    for name, status, wall, n, note in summary:
+        log(f"{name:20s} {status:8s} {wall:9.1f} {expected[name]:9.0f} {n:5d}  {note}")
+    serial = sum(r["wall_s"] for r in results.values())
+    log(f"verify: {len(units)} units in {_hms(total)} wall with {jobs} job(s) (sum of unit times {_hms(serial)})")
+    failed = [s[0] for s in summary if s[1] == "failed"]
+    if failed:
+        log(f"FAILED units (their metrics rows were not updated): {', '.join(failed)}")
     log(f"metrics: {out_dir / 'metrics.csv'}; manifest: {manifest_path}; report: {md}, {html_path}")
     from .checks import evaluate
     from .results import read_metrics
+    if not (out_dir / "metrics.csv").exists():
+        log("acceptance checks: no metrics.csv")
+        return summary
     checks = evaluate(read_metrics(out_dir / "metrics.csv"))
     log(f"acceptance checks: {int((checks.status == 'pass').sum())} pass, "
         f"{int((checks.status == 'FAIL').sum())} fail, {int((checks.status == 'not run').sum())} not run")

@@ -1,0 +1,65 @@
+"""The parallel verify runner (verification/suite.py): workers, merging, failure isolation.
+
+Two cheap cases at --quick (the FEM checks, a few seconds; Poiseuille, a few seconds) run as two
+worker processes into a temporary directory; the parent alone writes metrics.csv, manifest.json
+and the report.
+"""
+import json
+
+import pytest
+
+from verification.results import read_metrics
+from verification.suite import FAIL_ENV, Progress, expand_units, run_suite
+
+
+def _run(tmp_path, names):
+    lines = []
+    summary = run_suite(names, quick=True, out_dir=tmp_path, log=lines.append, jobs=2, progress_every=5)
+    return summary, lines
+
+
+def test_two_cases_on_two_workers(tmp_path):
+    summary, lines = _run(tmp_path, ["fem", "sph_poiseuille"])
+    assert {s[0]: s[1] for s in summary} == {"fem": "ok", "sph_poiseuille": "ok"}
+    m = read_metrics(tmp_path / "metrics.csv")
+    assert m.case.str.startswith("fem").any()
+    assert (m.case == "sph_poiseuille_2d").any()
+    assert sum(s[3] for s in summary) == len(m)
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert {"fem", "sph_poiseuille"} <= set(manifest["runs"])
+    assert manifest["verify"]["jobs"] == 2
+    assert (tmp_path / "report.md").exists() and (tmp_path / "report.html").exists()
+    assert "sph_poiseuille_2d" in (tmp_path / "report.md").read_text()
+    progress = [x for x in lines if x.startswith("[progress]")]
+    assert progress and "100%" in progress[-1] and "2/2 done" in progress[-1]
+    assert any(x.startswith("sph_poiseuille | ") for x in lines)   # worker output forwarded
+
+
+def test_failed_worker_keeps_the_others(tmp_path, monkeypatch):
+    monkeypatch.setenv(FAIL_ENV, "sph_poiseuille")
+    summary, lines = _run(tmp_path, ["fem", "sph_poiseuille"])
+    status = {s[0]: (s[1], s[4]) for s in summary}
+    assert status["fem"][0] == "ok"
+    assert status["sph_poiseuille"][0] == "failed" and "forced failure" in status["sph_poiseuille"][1]
+    m = read_metrics(tmp_path / "metrics.csv")
+    assert m.case.str.startswith("fem").any() and not (m.case == "sph_poiseuille_2d").any()
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["runs"]["sph_poiseuille"]["status"] == "failed"
+    assert any("FAILED" in x and "sph_poiseuille" in x for x in lines)
+    assert (tmp_path / "report.md").exists()
+
+
+def test_dam_break_runs_as_two_column_units():
+    assert expand_units(["dam_break", "fem", "dam_break_n2_1"]) == ["dam_break_n2_2", "dam_break_n2_1", "fem"]
+
+
+def test_progress_eta_schedules_the_remaining_work():
+    p = Progress({"a": 100.0, "b": 60.0, "c": 40.0}, jobs=2)
+    frac, _, eta = p.state()
+    assert frac == 0.0
+    assert eta == pytest.approx(100.0)      # a | b + c
+    p.start("a")
+    p.finish("a", 100.0)
+    frac, _, eta = p.state()
+    assert frac == pytest.approx(0.5)
+    assert eta == pytest.approx(60.0)       # b | c
