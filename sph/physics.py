@@ -67,7 +67,7 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
                                     boundary.NO_SLIP if cfg.wall_slip == "no_slip" else boundary.FREE_SLIP,
                                     ws.p, P.rho, ws.v_ext, ws.c, cfg.c0)
     water.continuity_and_velocity_gradient(P.x, P.v, P.m, P.rho, P.kind, start, index, h, box, per,
-                                           WATER, WATER_AND_WALL, use_gradient, cfg.det_min,
+                                           WATER, WATER_AND_WALL, WALL, use_gradient, cfg.det_min,
                                            ws.L, ws.regular, ws.drho, False, ws.grad_v)
     if use_gradient:
         stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, WATER)

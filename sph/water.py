@@ -33,12 +33,21 @@ from .vec import load3, matvec, pair_vector
 # result is still deterministic for a given build and thread count.
 @njit(parallel=True, cache=True, fastmath=True)
 def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, periodic,
-                                     layer, neighbour_kinds, use_correction, det_min,
+                                     layer, neighbour_kinds, wall_kind, use_correction, det_min,
                                      L, regular, drho, want_grad_v, grad_v):
     """Correction matrix L_i (eq. 21, when on), drho (eq. 6) and grad v (eq. 10) in one pass.
 
     L_i only needs particle i's own neighbours, so it is built in the same loop as the
     uncorrected sums and applied afterwards: sum_j (..) (x) L_i grad W = (sum_j (..) (x) grad W) L_i^T.
+
+    Wall neighbours (kind ``wall_kind``) take part in L_i, but their continuity terms are
+    corrected with the diagonal of L_i only: sum_a m_j (v_j - v_i)_a L_i,aa dW/dx_a. A no-slip
+    wall's velocity is not a sample of a smooth field (the tangential velocity jumps from the
+    water's to the wall's across dx/2), and the off-diagonal terms of L_i turn that tangential
+    jump into a spurious divergence: in the thin tongue of a dam break it lowered the density
+    and pulled water through the floor (docs/dam_break.md, `dam_break_leak_2d`). The normal
+    terms, which carry the no-penetration condition, keep their correction; the gradient of a
+    linear field over water neighbours is unaffected.
     """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
@@ -50,6 +59,7 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
         axx = axy = axz = ayy = ayz = azz = 0.0
         gxx = gxy = gxz = gyx = gyy = gyz = gzx = gzy = gzz = 0.0
         cxx = cxy = cxz = cyx = cyy = cyz = czx = czy = czz = 0.0
+        bxx = byy = bzz = 0.0     # wall neighbours' diagonal continuity terms
         vix, viy, viz = load3(v, i, dim)
         for q in range(start[i], start[i + 1]):
             j = index[q]
@@ -80,6 +90,11 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
                 gzx += vol * uz * wx
                 gzy += vol * uz * wy
                 gzz += vol * uz * wz
+            if kind[j] == wall_kind:
+                bxx += mj * ux * wx
+                byy += mj * uy * wy
+                bzz += mj * uz * wz
+                continue
             cxx += mj * ux * wx
             cxy += mj * ux * wy
             cxz += mj * ux * wz
@@ -98,7 +113,9 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
             else:
                 A = np.array(((axx, axy), (axy, ayy)))
             regular[i] = invert_correction_matrix(A, dim, det_min, Li)
-            s = 0.0
+            s = bxx * Li[0, 0] + byy * Li[1, 1]
+            if dim == 3:
+                s += bzz * Li[2, 2]
             for a in range(dim):
                 for b in range(dim):
                     s += C[a][b] * Li[a, b]
@@ -109,7 +126,7 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
                         grad_v[i, a, b] = acc
             drho[i] = -s
         else:
-            s = 0.0
+            s = bxx + byy + bzz
             for a in range(dim):
                 s += C[a][a]
                 if want_grad_v:

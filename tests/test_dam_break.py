@@ -54,3 +54,23 @@ def test_mass_conserved_and_water_stays_in_tank(runs, correction):
     assert r.n_water == 8 * 9 * 16
     assert r.max_outside == 0
     assert r.max_penetration < 0.5 * r.dx, f"penetration {r.max_penetration / r.dx:.2f} dx"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_thin_tongue_stays_out_of_the_no_slip_floor(correction):
+    """2D, L/dx = 10, 3000 steps (T = 4.2): the thin, fast tongue over a no-slip floor.
+
+    Before wall neighbours entered the corrected continuity with the diagonal of L_i only, the
+    corrected tongue went into tension and sank 2.5 dx into the floor here (3.8 dx in the 3D
+    paper case). Containment as above: no water centre past the first wall layer (dx/2 below
+    the floor face), which the uncorrected model also meets (lowest -0.17 dx)."""
+    from verification.cases.dam_break_leak_2d import run_tongue
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        lowest, msg = run_tongue(10, correction)
+    finally:
+        numba.set_num_threads(n_threads)
+    assert msg == "ok"
+    assert min(lowest) > -0.5, f"lowest water centre {min(lowest):.2f} dx"
