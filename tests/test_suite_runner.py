@@ -63,3 +63,19 @@ def test_progress_eta_schedules_the_remaining_work():
     frac, _, eta = p.state()
     assert frac == pytest.approx(0.5)
     assert eta == pytest.approx(60.0)       # b | c
+
+
+def test_ablation_table_puts_the_four_models_side_by_side():
+    """The report's ablation table: one row per case/section/metric, one column per model;
+    cases without Shepard-alone or gradient-alone rows are left out."""
+    import pandas as pd
+
+    from verification.report import ablation_table
+    rows = []
+    for model, v in (("sph_uncorrected", 0.21), ("sph_shepard", 0.19), ("sph_gradient", 0.14), ("sph_corrected", 0.13)):
+        rows.append(("dam_break_3d_n2_2", model, "front", "", "mean_abs_dZ", v, "-"))
+    rows.append(("dike_dry", "sph_corrected", "syy", "1", "rel_l2_vs_fem", 0.005, "-"))   # no ablation run
+    m = pd.DataFrame(rows, columns=["case", "model", "quantity", "section", "metric", "value", "unit"])
+    t = ablation_table(m)
+    assert list(t.case) == ["dam_break_3d_n2_2"]
+    assert t.iloc[0][["uncorrected", "shepard", "gradient", "corrected"]].tolist() == [0.21, 0.19, 0.14, 0.13]

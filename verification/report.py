@@ -59,6 +59,41 @@ def _html_table(df: pd.DataFrame) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
+ABLATION_MODELS = ("sph_uncorrected", "sph_shepard", "sph_gradient", "sph_corrected")
+# (case prefix, quantity, metric): the headline numbers of the cases that run the ablation
+ABLATION_ROWS = (("dike", "syy", "rel_l2_vs_fem"), ("dike", "syy", "oscillation_index"),
+                 ("dike", "syy_eff", "rel_l2_vs_fem"), ("dike", "sxx", "rel_l2_vs_fem"),
+                 ("dam_break", "front", "mean_abs_dZ"), ("dam_break", "nn_distance_cv", "order_measure"),
+                 ("dam_break", "", "max_wall_penetration_dx"), ("dam_break", "", "steps_completed"))
+
+
+def ablation_table(metrics: pd.DataFrame) -> pd.DataFrame:
+    """Which part of the correction does what: headline metrics of the dike and dam-break cases
+    with no correction, Shepard alone, the gradient correction alone, and both (``--ablation``).
+    Empty unless some case ran Shepard or gradient alone."""
+    m = metrics[metrics.model.isin(ABLATION_MODELS)].copy()
+    m["quantity"] = m["quantity"].fillna("").astype(str)
+    m["section"] = m["section"].fillna("").astype(str)
+    ablated = set(m.loc[m.model.isin(("sph_shepard", "sph_gradient")), "case"])
+    rows = []
+    for prefix, qty, metric in ABLATION_ROWS:
+        sel = m[m.case.str.startswith(prefix) & m.case.isin(ablated) & (m.quantity == qty) & (m.metric == metric)]
+        for (case, section), grp in sel.groupby(["case", "section"], sort=True):
+            row = {"case": case, "quantity": qty, "section": section, "metric": metric}
+            vals = dict(zip(grp.model, grp.value))
+            row.update({mod.replace("sph_", ""): vals.get(mod, float("nan")) for mod in ABLATION_MODELS})
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+ABLATION_NOTE = ("Ablation (`make verify ARGS=--ablation`): the same particles run with no correction, "
+                 "Shepard normalisation alone (eq. 20: interpolation and density re-initialisation), "
+                 "the kernel gradient correction alone (eq. 21 in continuity, strain rate and momentum) "
+                 "and both (the paper's corrected model). Stresses: relative L2 error against FEM and the "
+                 "oscillation index on sections 1-3; dam break: mean |Z - Z_exp| for T <= 3, particle "
+                 "order (CV of nearest-neighbour distance), deepest wall penetration in dx, steps done.")
+
+
 def build_report(out_dir: Path | None = None) -> tuple[Path, Path]:
     out_dir = Path(out_dir) if out_dir is not None else REPORTS_DIR
     metrics = read_metrics(out_dir / "metrics.csv") if (out_dir / "metrics.csv").exists() else \
@@ -75,6 +110,10 @@ def build_report(out_dir: Path | None = None) -> tuple[Path, Path]:
         md += ["## Acceptance checks", "",
                f"{n_pass} of {len(checks)} checks pass ({int((checks.status == 'not run').sum())} not run).", "",
                _md_table(checks), ""]
+    ablation = ablation_table(metrics) if not metrics.empty else pd.DataFrame()
+    if not ablation.empty:
+        md += ["## Ablation: which part of the correction does what", "", ABLATION_NOTE, "",
+               _md_table(ablation), ""]
     runs = manifest.get("runs", {})
     if runs:
         table = pd.DataFrame([{"case": k, "status": v.get("status", "ok"), "wall [s]": v.get("wall_s", float("nan")),
@@ -102,6 +141,9 @@ def build_report(out_dir: Path | None = None) -> tuple[Path, Path]:
              f"<p>Commit <code>{html.escape(str(manifest.get('commit', '?')))}</code>. {html.escape(SIGN_NOTE)}</p>"]
     if not checks.empty:
         parts += ["<h2>Acceptance checks</h2>", _html_table(checks)]
+    if not ablation.empty:
+        parts += ["<h2>Ablation: which part of the correction does what</h2>",
+                  f"<p>{html.escape(ABLATION_NOTE)}</p>", _html_table(ablation)]
     if figures:
         parts.append("<h2>Figures</h2>")
         for f in figures:

@@ -129,21 +129,31 @@ CASES = {
     # that the parallel runner can put them on different workers.
     "dam_break_n2_2": _optional("verification.cases.dam_break", n2s=(2,)),
     "dam_break_n2_1": _optional("verification.cases.dam_break", n2s=(1,)),
+    # --ablation: Shepard alone and gradient alone, as units of their own so the two workers stay
+    # balanced (the column figures show the two main models and are drawn by the units above).
+    "dam_break_n2_2_ablation": _optional("verification.cases.dam_break", n2s=(2,),
+                                         corrections=("shepard", "gradient"), figures=False),
+    "dam_break_n2_1_ablation": _optional("verification.cases.dam_break", n2s=(1,),
+                                         corrections=("shepard", "gradient"), figures=False),
     "sph_columns": _optional("verification.cases.columns"),
     "dike_dry": _dike(False),
     "dike_groundwater": _dike(True),
 }
-ABLATION_AWARE = {"dike_dry", "dike_groundwater", "dam_break", "dam_break_n2_2", "dam_break_n2_1"}
+ABLATION_AWARE = {"dike_dry", "dike_groundwater", "dam_break"}
 # A case the runner always runs as these units (``--case dam_break`` runs both columns).
 UNITS = {"dam_break": ("dam_break_n2_2", "dam_break_n2_1")}
+# Units that only run with --ablation, after the unit they extend.
+ABLATION_UNITS = {"dam_break_n2_2": "dam_break_n2_2_ablation", "dam_break_n2_1": "dam_break_n2_1_ablation"}
 # Expected wall time [s] of each unit, one numba thread, on the 2-core development VM (full
 # resolution: make verify, serial; --quick: --jobs 2 on a loaded VM, scaled to one free core). Only for scheduling
 # (longest first) and the progress ETA; a previous run's wall time in manifest.json replaces them.
 EXPECTED_S = {
     False: {"dam_break_n2_2": 1075, "dam_break_n2_1": 600, "dike_groundwater": 374, "sph_hydrostatic": 289,
-            "sph_columns": 76, "dike_dry": 74, "fem": 5, "sph_poiseuille": 2},
+            "sph_columns": 76, "dike_dry": 74, "fem": 5, "sph_poiseuille": 2,
+            "dam_break_n2_2_ablation": 1100, "dam_break_n2_1_ablation": 600},
     True: {"dike_groundwater": 80, "dam_break_n2_2": 50, "sph_columns": 38, "dam_break_n2_1": 31, "dike_dry": 15,
-           "fem": 8, "sph_hydrostatic": 6, "sph_poiseuille": 2},
+           "fem": 8, "sph_hydrostatic": 6, "sph_poiseuille": 2,
+           "dam_break_n2_2_ablation": 50, "dam_break_n2_1_ablation": 31},
 }
 # Environment of a worker process. One numba thread per worker (the variable must be set before
 # numba is imported, hence a fresh process): results do not depend on the thread count or on the
@@ -387,11 +397,16 @@ def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False, 
     """
     out_dir = Path(out_dir) if out_dir is not None else REPORTS_DIR
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = list(n for n in CASES if n not in {u for us in UNITS.values() for u in us}) if not names else names
+    hidden = {u for us in UNITS.values() for u in us} | set(ABLATION_UNITS.values())
+    names = list(n for n in CASES if n not in hidden) if not names else names
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; known: {', '.join(CASES)}")
     units = expand_units(names)
+    if ablation:
+        units = expand_units(units + [ABLATION_UNITS[u] for u in units if u in ABLATION_UNITS])
+    else:
+        units = [u for u in units if u not in ABLATION_UNITS.values()] or units
     manifest_path = out_dir / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
     manifest.setdefault("runs", {})

@@ -364,7 +364,8 @@ def metrics_rows(results):
 QUICK_RESOLUTION = 10
 
 
-def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "both"), ablation=False):
+def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "both"), ablation=False,
+            figures=True):
     """Both columns x both models (plus shepard / gradient alone with ``ablation``); figures in
     out_dir/figures, per-run series and snapshots in out_dir/dam_break/; metrics rows."""
     out_dir = Path(out_dir)
@@ -377,11 +378,12 @@ def run_all(out_dir, quick=False, log=print, n2s=(2, 1), corrections=("none", "b
             # --quick is a smoke run: coarse and half the paper's steps (T up to about 2)
             results.append(run_dam_break(n2=n2, resolution=res, correction=corr, steps=STEPS // 2 if quick else STEPS,
                                          out_dir=out_dir / "dam_break" / f"n2_{n2}_{MODEL_NAMES[corr]}", log=log))
-    try:
-        from verification.figures_dam_break import make_figures
-        make_figures(results, out_dir / "figures")
-    except Exception as e:  # figures must never lose the numbers
-        log(f"[dam_break] figures failed: {e!r}")
+    if figures:
+        try:
+            from verification.figures_dam_break import make_figures
+            make_figures(results, out_dir / "figures")
+        except Exception as e:  # figures must never lose the numbers
+            log(f"[dam_break] figures failed: {e!r}")
     return metrics_rows(results)
 
 
