@@ -55,7 +55,7 @@ from sph.particles import WALL, WATER, Particles, lattice
 from sph.integrator import SimulationError
 from sph.simulation import Simulation
 
-from .dam_break_measures import (LAYERS, _outside_tank, compare, experiment_front, experiment_height,
+from .dam_break_measures import (LAYERS, _outside_tank, best_time_shift, compare, experiment_front, experiment_height,
                                  front_and_height, order_measure)
 
 MODEL_NAMES = {"none": "sph_uncorrected", "both": "sph_corrected", "shepard": "sph_shepard",
@@ -349,7 +349,11 @@ def metrics_rows(results):
     from verification.results import metric_row
     rows = []
     for r in results:
+        Te, Ze = experiment_front(r.n2)
+        shift, dz_shifted = best_time_shift(r.T, r.Z, Te, Ze, t_max=3.0)
         rows += [metric_row(r.case, r.model, "mean_abs_dZ", r.mean_abs_dZ, "-", "front"),
+                 metric_row(r.case, r.model, "best_time_shift_T", shift, "-", "front"),
+                 metric_row(r.case, r.model, "mean_abs_dZ_best_shift", dz_shifted, "-", "front"),
                  metric_row(r.case, r.model, "max_abs_dZ", r.max_abs_dZ, "-", "front"),
                  metric_row(r.case, r.model, "mean_abs_dH", r.mean_abs_dH, "-", "height"),
                  metric_row(r.case, r.model, "order_measure", r.order_measure, "-", "nn_distance_cv"),

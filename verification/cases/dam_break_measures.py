@@ -52,6 +52,20 @@ def compare(t_model, y_model, t_exp, y_exp, t_max=None):
     return np.abs(y_model[sel] - np.interp(t_model[sel], t_exp, y_exp))
 
 
+def best_time_shift(t_model, y_model, t_exp, y_exp, t_max=3.0, shifts=np.arange(-0.5, 0.5001, 0.01)):
+    """(shift s, mean |dZ|) minimising mean |model(T) - experiment(T - s)| over T <= t_max.
+
+    A diagnostic only (the acceptance metric takes no shift): it separates an offset in the
+    time origin of the experiment (the release of the water column) from a wrong front speed.
+    """
+    best = (0.0, float("inf"))
+    for s in shifts:
+        d = compare(t_model, y_model, np.asarray(t_exp) + s, y_exp, t_max=t_max)
+        if d.size and d.mean() < best[1]:
+            best = (float(s), float(d.mean()))
+    return best
+
+
 # ----------------------------------------------------------------------------------- measures
 def _non_isolated(pts, dx, box=None):
     if len(pts) == 0:
