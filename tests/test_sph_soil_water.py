@@ -9,7 +9,7 @@ from sph.particles import SOIL, WALL, WATER
 from sph.simulation import Simulation
 from sph.soil import SoilRates
 from sph.soil_params import SoilParams
-from verification.cases.columns import run_column, run_terzaghi, soil_column, terzaghi_U
+from verification.cases.columns import ramp_scale, ramped_reference, run_column, run_terzaghi, soil_column, terzaghi_U
 from verification.geometry import DikeGeometry
 from verification.lattice import dike_particles
 
@@ -36,6 +36,30 @@ def test_terzaghi_series_check_values():
         assert terzaghi_U(tv) == pytest.approx(ref, abs=1e-4)
 
 
+def test_ramped_reference_against_finite_differences():
+    """The series superposed over the load ramp against an independent Crank-Nicolson solution of
+    dp/dt = c_v p_zz + u0 ds/dt, p = 0 at the drained top, dp/dz = 0 at the base (run_terzaghi's values)."""
+    H, c_v, u0, t_load = 0.2, 0.0555063, 490.196, 0.0432383
+    nz = 200
+    dz = H / nz
+    A = (np.diag(-2.0 * np.ones(nz)) + np.diag(np.ones(nz - 1), 1) + np.diag(np.ones(nz - 1), -1)) * c_v / dz ** 2
+    A[0, 1] *= 2.0                                    # mirror node at the impermeable base
+    dt = t_load / 400
+    Binv = np.linalg.inv(np.eye(nz) - 0.5 * dt * A)
+    step = Binv @ (np.eye(nz) + 0.5 * dt * A)
+    z = np.arange(nz + 1) * dz
+    p, t = np.zeros(nz), 0.0
+    for Tv in (0.1, 0.5):
+        t_end = 0.5 * t_load + Tv * H ** 2 / c_v
+        while t < t_end - 1e-12:
+            p = step @ p + Binv @ np.full(nz, u0 * (ramp_scale(t + dt, t_load) - ramp_scale(t, t_load)))
+            t += dt
+        pz = np.append(p, 0.0)
+        U_ref, u_ref = ramped_reference(t, t_load, c_v, H, u0, np.array([H / 2]))
+        assert np.interp(H / 2, z, pz) == pytest.approx(u_ref[0], rel=1e-4)
+        assert 1.0 - np.sum(0.5 * (pz[1:] + pz[:-1]) * dz) / H / u0 == pytest.approx(U_ref, abs=1e-4)
+
+
 @pytest.mark.parametrize("correction", ["none", "both"])
 def test_saturated_column(correction):
     r = run_column(E=10e6, resolution=20, correction=correction, saturated=True)
@@ -52,6 +76,27 @@ def test_terzaghi_coarse():
     assert r.U_max_abs_err < 0.05
     assert r.p_mid_max_rel_err < 0.08
     assert r.mass_change_water == 0.0 and r.drag_sum < 1e-10
+
+
+def test_terzaghi_side_walls_end_at_the_soil_top():
+    """Wall particles above a loaded surface take its stress and press on it (run_terzaghi docstring)."""
+    sp = SoilParams(E=0.1e6)
+    P, _, _ = soil_column(0.2, 0.08, 0.01, sp, saturated=True, top_extra=0.0)
+    assert P.x[P.kind == WALL, 1].max() < 0.2
+    P, _, _ = soil_column(0.2, 0.08, 0.01, sp, saturated=True)
+    assert P.x[P.kind == WALL, 1].max() > 0.2 + 0.01       # the other columns keep 2 dx
+
+
+def test_terzaghi_periodic_column_carries_the_load():
+    """Without side walls the corrected column carries q at mid-depth (u0 right) and follows the
+    series solution; measured at H/10: load 0.995-0.998 q, p_mid -2.2%, U +1.2%."""
+    r = run_terzaghi(resolution=10, correction="both", lateral="periodic")
+    assert r.load_mid_max_rel_err < 0.01
+    assert r.p_mid_max_rel_err < 0.03
+    assert r.U_max_abs_err < 0.02
+    assert r.mass_change_water == 0.0 and r.drag_sum < 1e-10
+    with pytest.raises(ValueError, match="'lateral'"):
+        run_terzaghi(resolution=10, lateral="open")
 
 
 def test_dike_particles_from_the_geometry():

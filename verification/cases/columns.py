@@ -11,7 +11,8 @@ References (formulas.md, "Analytical references"), tension positive:
 - dry column: syy = -rho_bar g (H - y0), sxx = K0 syy, K0 = nu / (1 - nu), rho_bar = (1 - n) rho_s;
 - saturated column, water table at the soil top (h_w = H): p = rho_w g (H - y0),
   syy' = -(1 - n)(rho_s - rho_w) g (H - y0);
-- Terzaghi: series solution, U(T_v) and u(z, t), c_v = k M / gamma_w.
+- Terzaghi: series solution, U(T_v) and u(z, t), with the two-layer model's consolidation
+  coefficient c_v = k / (n gamma_w (1/K_f + 1/M)) (``run_terzaghi``; textbook k M / gamma_w reported).
 
 H is the top of the top particle's volume (N rows of spacing dx carry rho_bar g H per unit area).
 """
@@ -39,16 +40,19 @@ RHO_W = 1000.0
 G = 9.81
 
 
-def soil_column(H, W, dx, params: SoilParams, layers=3, saturated=False, rho_w=RHO_W):
+def soil_column(H, W, dx, params: SoilParams, layers=3, saturated=False, rho_w=RHO_W, top_extra=None):
     """Particles of a soil column [0, W] x [0, H] (plus pore water if ``saturated``) in a box of walls.
 
     Wall particles get the density scale of the layer that needs it (pore water: n rho_w,
-    otherwise rho_bar_s); the skeleton only uses their volume m / rho (soil.py).
+    otherwise rho_bar_s); the skeleton only uses their volume m / rho (soil.py). The side walls
+    reach ``top_extra`` (default 2 dx) above the soil top; a column loaded at its top needs 0
+    (``run_terzaghi``: wall particles above the surface take the surface stress and press on it).
     """
     lo = np.zeros(2)
     hi = np.array([W, H])
     soil = lattice(lo, hi, dx)
-    walls, normals = box_walls(lo, hi, dx, layers, open_top=True, top_extra=2 * dx)
+    walls, normals = box_walls(lo, hi, dx, layers, open_top=True,
+                               top_extra=2 * dx if top_extra is None else top_extra)
     n = params.porosity
     rho_wall = n * rho_w if saturated else params.rho_bar
     parts_x = [soil]
@@ -74,6 +78,26 @@ def soil_column(H, W, dx, params: SoilParams, layers=3, saturated=False, rho_w=R
     dlo = (-(layers + 1) * dx, -(layers + 1) * dx)
     dhi = (W + (layers + 1) * dx, 1.5 * H + 4 * dx)
     return P, dlo, dhi
+
+
+def periodic_soil_column(H, W, dx, params: SoilParams, layers=3, rho_w=RHO_W):
+    """Saturated column [0, W] x [0, H], periodic in x (no side walls), on ``layers`` rows of base wall.
+
+    Laterally periodic, the column is in the oedometric (1D) state without wall particles at its
+    sides; used by ``run_terzaghi(lateral="periodic")``. Returns particles and the domain (lo, hi):
+    the x extent must be exactly [0, W] with ``SPHConfig(periodic=(True, False))``.
+    """
+    n = params.porosity
+    soil = lattice(np.zeros(2), np.array([W, H]), dx)
+    walls = lattice(np.array([0.0, -layers * dx]), np.array([W, 0.0]), dx)
+    x = np.vstack([soil, soil, walls])
+    kind = np.concatenate([np.full(len(soil), SOIL), np.full(len(soil), WATER), np.full(len(walls), WALL)])
+    rho = np.concatenate([np.full(len(soil), params.rho_bar), np.full(len(soil) + len(walls), n * rho_w)])
+    normal = np.zeros_like(x)
+    normal[kind == WALL, 1] = -1.0
+    P = Particles(x=x, v=np.zeros_like(x), rho=rho, m=rho * dx * dx, kind=kind.astype(np.int8), rho0=rho.copy(),
+                  normal=normal, porosity=np.concatenate([np.full(2 * len(soil), n), np.zeros(len(walls))]))
+    return P, (0.0, -(layers + 1) * dx), (W, 1.5 * H + 4 * dx)
 
 
 @dataclass
@@ -264,6 +288,9 @@ class TerzaghiResult:
     p_mid_ref: list
     U_max_abs_err: float
     p_mid_max_rel_err: float
+    load_mid: list                # -(sigma'_yy - p) / q at mid-depth: the load the column carries there
+    load_mid_max_rel_err: float
+    lateral: str
     mass_change_soil: float
     mass_change_water: float
     drag_sum: float
@@ -273,7 +300,7 @@ class TerzaghiResult:
 
 def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, porosity=0.4, rho_s=2644.0,
                  q=500.0, Kf_over_M=50.0, waves_per_tenth=5.0, ramp_waves=3.0, Tv_out=(0.1, 0.3, 0.5),
-                 log=None) -> TerzaghiResult:
+                 lateral="walls", log=None) -> TerzaghiResult:
     """Loaded saturated column draining at the top (free water surface), impermeable fixed base, no gravity.
 
     Model consolidation coefficient. Pore water of partial density n rho_w with fixed n: its
@@ -292,6 +319,20 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
     (4 H / c_mix), so hardly any stress wave is excited; the reference is the series solution
     superposed over the same ramp (exact for the linear equation). T_v is counted from the
     ramp's centroid, t_load / 2, so T_v = 0.1 means t = t_load/2 + 0.1 H^2 / c_v.
+
+    Sides: ``lateral="walls"`` (make verify) roller walls, three layers; ``"periodic"`` periodic
+    in x, base wall only (no side-wall discretisation error; a diagnostic). ``load_mid`` is the
+    load carried at mid-depth, -(sigma'_yy - p)/q (1 in the continuum), which separates a wrong
+    u0 (load path) from a wrong c_v or drainage length.
+
+    Side walls end at the soil top (``top_extra=0``). Wall particles above the surface take the
+    Shepard average of the top rows' stress (soil_boundary.py), about -q under the surcharge, and
+    press on the top row next to the walls like loaded soil: with walls 2 dx above H they carried
+    -2.8 N/m of the 40 N/m load downward (dx = H/20, measured from the pair forces), the column
+    carried 1.04 q (sigma'_yy - p at depth -519 Pa for q = 500 Pa), u0 and p_mid were 4% high
+    (fit of the whole p(y, t) history: u0 x 1.040, drainage face at H + 0.02 dx, c_v x 0.996).
+    The series solution and its ramp superposition agree with a Crank-Nicolson solution of
+    dp/dt = c_v p_zz + u0/q dq/dt to 4e-7 (p_mid) and 1e-5 (U).
     """
     dx = H / resolution
     W = max(H / 4, 8 * dx)
@@ -307,11 +348,16 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
     gw = rho_w * 9.81
     k = c_v * porosity * gw * (1 / Kf + 1 / M)
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, alpha=1.0)
-    P, lo, hi = soil_column(H, W, dx, sp, saturated=True)
+    if lateral == "walls":
+        P, lo, hi = soil_column(H, W, dx, sp, saturated=True, top_extra=0.0)
+    elif lateral == "periodic":
+        P, lo, hi = periodic_soil_column(H, W, dx, sp)
+    else:
+        raise ValueError(f"parameter 'lateral' must be 'walls' or 'periodic' (got {lateral!r})")
     rates = SoilRates(sp)
     cfg = SPHConfig(dim=2, dx=dx, dt=1.0, domain_lo=lo, domain_hi=hi, c0=c0, rho_water=rho_w,
                     correction=correction, alpha=0.02, gravity=(0.0, 0.0), wall_slip="free_slip",
-                    density_reinit_every=0)
+                    density_reinit_every=0, periodic=(lateral == "periodic", False))
     c_sig = rates.wave_speed(cfg, with_water=True)
     cfg = cfg.replace(dt=0.2 * cfg.h / c_sig)
     top_by_id = np.zeros(P.n, bool)
@@ -325,7 +371,7 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
     u0 = q * Kf / (Kf + M)
     t0 = 0.5 * t_load
     m_s0, m_w0 = P.m[P.kind == SOIL].sum(), P.m[P.kind == WATER].sum()
-    Us, Ur, ps, pr = [], [], [], []
+    Us, Ur, ps, pr, load = [], [], [], [], []
     dsum = 0.0
     wall0 = time.perf_counter()
     from sph.coupling import drag_force_totals
@@ -343,17 +389,20 @@ def run_terzaghi(resolution=20, correction="both", H=0.2, E=0.1e6, nu=0.25, poro
         Ur.append(U_ref)
         mid = np.abs(y0 - H / 2) < 0.75 * dx
         ps.append(float(np.mean(pf[mid])))
+        load.append(-float(np.mean(P.stress[soil, 1][mid] - pf[mid])) / q)
         pr.append(float(u_ref[0]))
         fw, fs = drag_force_totals(P, rates.drag)
         dsum = max(dsum, float(np.linalg.norm(fw + fs) / (np.linalg.norm(fw) + 1e-300)))
         if log:
-            log(f"T_v = {Tv_now:.3f}: U = {Us[-1]:.4f} (ref {Ur[-1]:.4f}), p_mid = {ps[-1]:.2f} (ref {pr[-1]:.2f}) Pa")
+            log(f"T_v = {Tv_now:.3f}: U = {Us[-1]:.4f} (ref {Ur[-1]:.4f}), p_mid = {ps[-1]:.2f} (ref {pr[-1]:.2f}) Pa, "
+                f"load at mid-depth {load[-1]:.4f} q")
     P = sim.particles
     return TerzaghiResult(
         correction=correction, dx=dx, H=H, c_v=c_v, c_v_textbook=k * M / gw, u0=u0, Tv=list(Tv_out),
         U_sph=Us, U_ref=Ur, p_mid_sph=ps, p_mid_ref=pr,
         U_max_abs_err=float(np.max(np.abs(np.array(Us) - np.array(Ur)))),
         p_mid_max_rel_err=float(np.max(np.abs(np.array(ps) - np.array(pr)) / np.abs(np.array(pr)))),
+        load_mid=load, load_mid_max_rel_err=float(np.max(np.abs(np.array(load) - 1.0))), lateral=lateral,
         mass_change_soil=float(P.m[P.kind == SOIL].sum() - m_s0),
         mass_change_water=float(P.m[P.kind == WATER].sum() - m_w0), drag_sum=dsum,
         steps=sim.step_count, wall_s=time.perf_counter() - wall0)
@@ -388,6 +437,7 @@ def terzaghi_rows(r: TerzaghiResult) -> list[dict]:
     m = MODEL_NAMES[r.correction]
     rows = [metric_row("sph_terzaghi", m, "U_max_abs_err", r.U_max_abs_err, "-", "U"),
             metric_row("sph_terzaghi", m, "p_mid_max_rel_err", r.p_mid_max_rel_err, "-", "p"),
+            metric_row("sph_terzaghi", m, "load_mid_max_rel_err", r.load_mid_max_rel_err, "-", "load"),
             metric_row("sph_terzaghi", m, "c_v_model", r.c_v, "m2/s"),
             metric_row("sph_terzaghi", m, "c_v_textbook", r.c_v_textbook, "m2/s"),
             metric_row("sph_terzaghi", m, "mass_change_water", r.mass_change_water, "kg/m"),
@@ -417,6 +467,6 @@ def run_all(quick: bool = False, out_dir=None, log=print) -> list[dict]:
         rows += column_rows(r)
         t = run_terzaghi(resolution=10 if quick else 20, correction=corr)
         log(f"[columns] sph_terzaghi {MODEL_NAMES[corr]}: U err {t.U_max_abs_err:.4f}, p_mid err "
-            f"{t.p_mid_max_rel_err:.4f}, {t.wall_s:.0f} s")
+            f"{t.p_mid_max_rel_err:.4f}, load at mid-depth err {t.load_mid_max_rel_err:.4f}, {t.wall_s:.0f} s")
         rows += terzaghi_rows(t)
     return rows
