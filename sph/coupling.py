@@ -24,8 +24,13 @@ With the Shepard part of the correction on, W_ij is normalised pair-symmetricall
 W_ij / ((S_i + S_j) / 2), S_i = sum_{j in other layer} V_j W_ij (eq. 20 applied to the drag): the
 raw sum drops next to walls, which hold neither layer, and the Terzaghi column drained faster.
 The factor n^2 rho_w g / k is the paper's; with Darcy's q = n (v_f - v_s) = k i it is the exact
-seepage force n gamma_w i per unit volume, so k is the hydraulic conductivity and
-c_v = k M / gamma_w holds (Terzaghi).
+seepage force n gamma_w i per unit volume, so k is the hydraulic conductivity. The consolidation
+coefficient of the two layers with fixed n is not the textbook k M / gamma_w but
+k / (n gamma_w (1/K_f + 1/M)) (derived in verification/cases/columns.py, ``run_terzaghi``;
+the SPH column's p(y, t) history fits it to 0.7%, corrected model, dx = H/20).
+Without the Shepard normalisation the drag sum S_i is 0.76 in the wall-side columns and the top
+row (1.00 inside, h = 1.3 dx): the uncorrected Terzaghi column of 8 dx width drains with a
+c_v 14% high (fitted), 8% expected from the columns' 1/S in parallel alone.
 """
 from __future__ import annotations
 
