@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit, prange
 
 from .eos import tait_density, tait_sound_speed
-from .kernels import kernel_factor, w_value
-from .neighbours import displacement
+from .kernels import SUPPORT, kernel_factor, w_value
+from .vec import load3, pair_vector
 
 NO_SLIP = 0
 FREE_SLIP = 1
@@ -38,33 +38,39 @@ def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, per
     """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
+    support2 = (SUPPORT * h) ** 2
+    gx, gy, gz = gravity[0], gravity[1], gravity[2] if dim == 3 else 0.0
     for i in prange(n):
         if kind[i] != wall_kind:
             for a in range(dim):
                 v_ext[i, a] = v[i, a]
             continue
-        d = np.empty(dim)
-        vs = np.zeros(dim)
-        rs = np.zeros(dim)
+        # Shepard sums as scalars: no per-particle array allocation in the time loop
+        vsx = vsy = vsz = 0.0
+        rsx = rsy = rsz = 0.0
         sw = 0.0
         sp = 0.0
         for q in range(start[i], start[i + 1]):
             j = index[q]
             if kind[j] != water_kind:
                 continue
-            w = w_value(np.sqrt(displacement(x, i, j, box, periodic, d)), h, ad)
+            dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+            if r2 >= support2:
+                continue
+            w = w_value(np.sqrt(r2), h, ad)
             sw += w
             sp += p[j] * w
-            for a in range(dim):
-                vs[a] += v[j, a] * w
-                rs[a] += rho[j] * d[a] * w
+            vjx, vjy, vjz = load3(v, j, dim)
+            vsx += vjx * w
+            vsy += vjy * w
+            vsz += vjz * w
+            rw = rho[j] * w
+            rsx += rw * dx
+            rsy += rw * dy
+            rsz += rw * dz
         if sw > 0.0:
-            gr = 0.0
-            for a in range(dim):
-                gr += gravity[a] * rs[a]
-            pw = (sp + gr) / sw
-            for a in range(dim):
-                vs[a] /= sw
+            pw = (sp + gx * rsx + gy * rsy + gz * rsz) / sw
+            vs = (vsx / sw, vsy / sw, vsz / sw)
             if slip == NO_SLIP:
                 for a in range(dim):
                     v_ext[i, a] = 2.0 * v[i, a] - vs[a]

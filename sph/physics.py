@@ -66,12 +66,13 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
                                     WALL, WATER, g, P.rho0, cfg.p0,
                                     boundary.NO_SLIP if cfg.wall_slip == "no_slip" else boundary.FREE_SLIP,
                                     ws.p, P.rho, ws.v_ext, ws.c, cfg.c0)
-    water.continuity_and_velocity_gradient(P.x, P.v, P.m, P.rho, P.kind, start, index, h, box, per,
+    targets = nl.members(WATER)
+    water.continuity_and_velocity_gradient(P.x, P.v, P.m, P.rho, P.kind, targets, start, index, h, box, per,
                                            WATER, WATER_AND_WALL, WALL, use_gradient, cfg.det_min,
                                            ws.L, ws.regular, ws.drho, False, ws.grad_v)
     if use_gradient:
         stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, WATER)
-    water.water_momentum(P.x, P.v, ws.v_ext, P.m, P.rho, ws.p, P.kind, start, index, h, box, per, WATER,
+    water.water_momentum(P.x, P.v, ws.v_ext, P.m, P.rho, ws.p, P.kind, targets, start, index, h, box, per, WATER,
                          WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), ws.c, cfg.alpha,
                          cfg.beta, cfg.viscosity, ws.dv)
     add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -34,6 +34,12 @@ class NeighbourList:
     index: np.ndarray
     box: np.ndarray
     periodic: np.ndarray
+    by_kind: dict = field(default_factory=dict)   # kind -> indices of its particles (at build)
+
+    def members(self, kind: int) -> np.ndarray:
+        """Indices of the particles of ``kind``, in index order (particles never change kind and
+        are only re-ordered when the list is rebuilt, so this is computed once per list)."""
+        return self.by_kind[kind]
 
 
 @njit(cache=True)
@@ -151,7 +157,8 @@ class Simulation:
         # Room for the next single-pass build: the largest list seen so far plus a margin.
         # (Deterministic: it only changes how the same list is assembled.)
         self._capacity = int(largest * 1.25) + 8
-        self.nl = NeighbourList(start, index, self._box, self._periodic)
+        self.nl = NeighbourList(start, index, self._box, self._periodic,
+                                {k: np.flatnonzero(P.kind == k) for k in (WATER, SOIL)})
         self.stats["rebuilds"] += 1
 
     def _maybe_rebuild(self) -> None:

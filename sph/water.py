@@ -32,10 +32,14 @@ from .vec import load3, matvec, pair_vector
 # fastmath: lets LLVM contract and reorder the per-pair arithmetic (measured -26% here); the
 # result is still deterministic for a given build and thread count.
 @njit(parallel=True, cache=True, fastmath=True)
-def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, periodic,
+def continuity_and_velocity_gradient(x, v, m, rho, kind, targets, start, index, h, box, periodic,
                                      layer, neighbour_kinds, wall_kind, use_correction, det_min,
                                      L, regular, drho, want_grad_v, grad_v):
     """Correction matrix L_i (eq. 21, when on), drho (eq. 6) and grad v (eq. 10) in one pass.
+
+    ``targets`` lists the particles of ``layer`` (``NeighbourList.members``): looping over them
+    rather than over all particles gives each thread an equal share of the work (in the 3D
+    dam break the walls made the two halves of the cell-sorted index range 41/59% of the pairs).
 
     L_i only needs particle i's own neighbours, so it is built in the same loop as the
     uncorrected sums and applied afterwards: sum_j (..) (x) L_i grad W = (sum_j (..) (x) grad W) L_i^T.
@@ -51,7 +55,8 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
     """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
-    for i in prange(n):
+    for t in prange(targets.shape[0]):   # the layer's particles only: equal work per thread
+        i = targets[t]
         if kind[i] != layer:
             continue
         # A = sum V_j grad W (x) (x_j - x_i) (symmetric), G = sum V_j (v_j - v_i) (x) grad W,
@@ -136,7 +141,7 @@ def continuity_and_velocity_gradient(x, v, m, rho, kind, start, index, h, box, p
 
 
 @njit(parallel=True, cache=True, fastmath=True)   # measured -12%; see continuity
-def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic, layer,
+def water_momentum(x, v, v_ext, m, rho, p, kind, targets, start, index, h, box, periodic, layer,
                    neighbour_kinds, L, use_correction, c, alpha, beta, mu, dv):
     """dv_i/dt of eq. (7) without body forces, for particles of ``layer``.
 
@@ -146,7 +151,8 @@ def water_momentum(x, v, v_ext, m, rho, p, kind, start, index, h, box, periodic,
     n, dim = x.shape
     ad = kernel_factor(h, dim)
     eta2 = 0.01 * h * h
-    for i in prange(n):
+    for t in prange(targets.shape[0]):   # the layer's particles only: equal work per thread
+        i = targets[t]
         if kind[i] != layer:
             continue
         # Terms with L_i (i's side of the pair) are summed uncorrected in (sx, sy, sz) and
