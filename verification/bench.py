@@ -65,7 +65,7 @@ def commit_id():
         return "unknown"
 
 
-def run_bench(steps=200, correction="both", n_across=21, out=None):
+def run_bench(steps=200, correction="both", n_across=21, out=None, repeats=3):
     c0 = 20.0
     P, dx, lo, hi = dam_break_block(n_across=n_across)
     h = 1.3 * dx
@@ -80,12 +80,17 @@ def run_bench(steps=200, correction="both", n_across=21, out=None):
     radius = SUPPORT * cfg.h
     pairs0 = _pairs_within(sim.particles.x, nl.start, nl.index, radius, nl.box, nl.periodic)
     evals0 = sim.stats["force_evals"]
-    t0 = time.perf_counter()
-    sim.run(steps)
-    wall = time.perf_counter() - t0
+    # ``repeats`` consecutive windows of ``steps`` steps: the shared VM's speed drifts by up to
+    # 1.5x between minutes, so the headline is the median window and the spread is reported.
+    windows = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        sim.run(steps)
+        windows.append(time.perf_counter() - t0)
+    wall = float(np.median(windows))
     nl = sim.neighbour_list()
     pairs1 = _pairs_within(sim.particles.x, nl.start, nl.index, radius, nl.box, nl.periodic)
-    evals = sim.stats["force_evals"] - evals0
+    evals = (sim.stats["force_evals"] - evals0) / len(windows)
     pairs = 0.5 * (pairs0 + pairs1)
     n_fluid = int(np.count_nonzero(P.kind == WATER))
     res = {
@@ -95,12 +100,15 @@ def run_bench(steps=200, correction="both", n_across=21, out=None):
         "threads": int(numba.get_num_threads()), "wall_s": wall, "compile_s": compile_s,
         "pair_interactions_per_s": pairs * evals / wall,
         "particle_steps_per_s": n_fluid * steps / wall,
+        "particle_steps_per_s_windows": [n_fluid * steps / w for w in windows],
+        "windows": len(windows),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "neighbour_rebuilds": int(sim.stats["rebuilds"]),
         "commit": commit_id(),
         "definition": "pair_interactions_per_s = (pairs with r < 2h per force evaluation) x "
                       "(force evaluations) / stepping wall time, compilation excluded; "
-                      "particle_steps_per_s counts water particles only",
+                      "particle_steps_per_s counts water particles only; wall_s and the rates are "
+                      "those of the median of `windows` consecutive windows of `steps` steps",
     }
     return res
 
@@ -109,11 +117,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m verification bench")
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--correction", default="both")
+    ap.add_argument("--repeats", type=int, default=3, help="timed windows of --steps steps (median reported)")
     ap.add_argument("--out", default=str(REPORTS_DIR / "bench.json"))
     a = ap.parse_args(argv)
-    res = run_bench(steps=a.steps, correction=a.correction)
+    if a.steps < 1 or a.repeats < 1:
+        raise SystemExit(f"--steps and --repeats must be >= 1 (got {a.steps}, {a.repeats})")
+    res = run_bench(steps=a.steps, correction=a.correction, repeats=a.repeats)
     for k, v in res.items():
-        print(f"{k:>26}: {v:.4g}" if isinstance(v, float) else f"{k:>26}: {v}")
+        if isinstance(v, list):
+            v = "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+        print(f"{k:>28}: {v:.4g}" if isinstance(v, float) else f"{k:>28}: {v}")
     write_json(a.out, res)
     print(f"wrote {a.out}")
     return res
