@@ -443,8 +443,13 @@ def run_suite(names=None, quick=False, out_dir=None, log=print, ablation=False, 
     summary = [(u, results[u]["status"], results[u]["wall_s"], len(results[u]["rows"]), results[u]["error"])
                for u in units]
     from .bench import commit_id
+    this_run = {"jobs": jobs, "quick": quick, "ablation": bool(ablation), "wall_s": total, "units": units,
+                "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "commit": commit_id()}
+    manifest.pop("note", None)      # free-text notes of hand-run invocations go stale
     manifest.update({"commit": commit_id(), "python": platform.python_version(), "packages": package_versions(),
-                     "verify": {"jobs": jobs, "quick": quick, "wall_s": total, "units": units}})
+                     "verify": this_run,
+                     # runs that fed this directory (a partial --case run updates only its units)
+                     "verify_history": (manifest.get("verify_history", []) + [this_run])[-10:]})
     write_json(manifest_path, manifest)
     from .report import build_report
     md, html_path = build_report(out_dir)
