@@ -13,7 +13,8 @@ def main(argv=None):
         return study_main(argv)
     if cmd == "bench":
         from .bench import main as bench_main
-        return bench_main(argv)
+        bench_main(argv)
+        return 0
     if cmd == "_worker":       # one case in its own process, started by run_suite
         from .suite import worker_main
         return worker_main(argv)

@@ -65,7 +65,10 @@ def commit_id():
         return "unknown"
 
 
-def run_bench(steps=200, correction="both", n_across=21, out=None, repeats=3):
+def _timed_window(steps, correction, n_across):
+    """A fresh benchmark block: 2 untimed steps (compile or cache load, list build), then
+    ``steps`` timed ones. Returns (compile_s, wall_s, pairs within 2h (mean of start and end),
+    force evaluations, rebuilds, particles)."""
     c0 = 20.0
     P, dx, lo, hi = dam_break_block(n_across=n_across)
     h = 1.3 * dx
@@ -74,24 +77,32 @@ def run_bench(steps=200, correction="both", n_across=21, out=None, repeats=3):
                     alpha=0.02, correction=correction)
     sim = Simulation(P, cfg, log=lambda *_: None)
     t0 = time.perf_counter()
-    sim.run(2)                       # compiles (or loads the numba cache) and builds the list
+    sim.run(2)
     compile_s = time.perf_counter() - t0
-    nl = sim.neighbour_list()
     radius = SUPPORT * cfg.h
+    nl = sim.neighbour_list()
     pairs0 = _pairs_within(sim.particles.x, nl.start, nl.index, radius, nl.box, nl.periodic)
-    evals0 = sim.stats["force_evals"]
-    # ``repeats`` consecutive windows of ``steps`` steps: the shared VM's speed drifts by up to
-    # 1.5x between minutes, so the headline is the median window and the spread is reported.
-    windows = []
-    for _ in range(max(1, repeats)):
-        t0 = time.perf_counter()
-        sim.run(steps)
-        windows.append(time.perf_counter() - t0)
-    wall = float(np.median(windows))
+    evals0, rebuilds0 = sim.stats["force_evals"], sim.stats["rebuilds"]
+    t0 = time.perf_counter()
+    sim.run(steps)
+    wall = time.perf_counter() - t0
     nl = sim.neighbour_list()
     pairs1 = _pairs_within(sim.particles.x, nl.start, nl.index, radius, nl.box, nl.periodic)
-    evals = (sim.stats["force_evals"] - evals0) / len(windows)
-    pairs = 0.5 * (pairs0 + pairs1)
+    return (compile_s, wall, 0.5 * (pairs0 + pairs1), sim.stats["force_evals"] - evals0,
+            sim.stats["rebuilds"] - rebuilds0, P)
+
+
+def run_bench(steps=200, correction="both", n_across=21, out=None, repeats=3):
+    # The same window (the first ``steps`` steps of a fresh block) ``repeats`` times: the shared
+    # VM's speed drifts by up to 1.5x between minutes, so the headline is the median window and
+    # every window's rate is reported. (Consecutive windows of one run would not be comparable:
+    # the collapsing column needs more list rebuilds later.)
+    runs = [_timed_window(steps, correction, n_across) for _ in range(max(1, repeats))]
+    walls = [r[1] for r in runs]
+    k = int(np.argsort(walls)[len(walls) // 2])
+    compile_s = runs[0][0]
+    _, wall, pairs, evals, rebuilds, P = runs[k]
+    windows = walls
     n_fluid = int(np.count_nonzero(P.kind == WATER))
     res = {
         "case": f"dam_break_3d_block_{correction}",
@@ -103,12 +114,12 @@ def run_bench(steps=200, correction="both", n_across=21, out=None, repeats=3):
         "particle_steps_per_s_windows": [n_fluid * steps / w for w in windows],
         "windows": len(windows),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-        "neighbour_rebuilds": int(sim.stats["rebuilds"]),
+        "neighbour_rebuilds": int(rebuilds),
         "commit": commit_id(),
         "definition": "pair_interactions_per_s = (pairs with r < 2h per force evaluation) x "
                       "(force evaluations) / stepping wall time, compilation excluded; "
                       "particle_steps_per_s counts water particles only; wall_s and the rates are "
-                      "those of the median of `windows` consecutive windows of `steps` steps",
+                      "those of the median of `windows` repeats of the same `steps`-step window",
     }
     return res
 
