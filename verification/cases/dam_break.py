@@ -145,8 +145,8 @@ def dam_break_particles(n2=2, resolution=21, L=L_DEFAULT, width=None, length=Non
     return P, domain_lo, domain_hi, periodic, info
 
 
-def make_config(info, domain_lo, domain_hi, periodic, correction):
-    return SPHConfig(dim=3, dx=info["dx"], dt=DT, domain_lo=domain_lo, domain_hi=domain_hi, h_factor=1.3,
+def make_config(info, domain_lo, domain_hi, periodic, correction, dt=DT):
+    return SPHConfig(dim=3, dx=info["dx"], dt=dt, domain_lo=domain_lo, domain_hi=domain_hi, h_factor=1.3,
                      c0=info["c0"], rho_water=RHO0, viscosity=MU, gravity=(0.0, 0.0, -G), alpha=0.02,
                      correction=correction, density_reinit_every=20, wall_slip="no_slip", periodic=periodic)
 
@@ -195,12 +195,18 @@ class DamBreakResult:
 
 def run_dam_break(n2=2, resolution=21, correction="both", out_dir=None, steps=STEPS, log=print,
                   every=20, snapshot_every=500, config_steps=(2000, 3000), side_walls=False,
-                  length=None, progress=True) -> DamBreakResult:
-    """One dam-break run; writes time series CSV, VTU/PVD snapshots and configurations to out_dir."""
+                  length=None, progress=True, dt=DT, c0=None) -> DamBreakResult:
+    """One dam-break run; writes time series CSV, VTU/PVD snapshots and configurations to out_dir.
+
+    ``dt`` and ``c0`` are for sensitivity studies (default: the paper's dt and the largest c0 it
+    allows, ``sound_speed``); with another dt, c0 defaults to ``sound_speed`` at that dt. The
+    caller scales ``steps`` (and ``every``) to keep the same physical time."""
     log = log or (lambda *_: None)
+    if c0 is None and dt != DT:
+        c0 = sound_speed(n2, L_DEFAULT / resolution, dt=dt)[0]
     P, lo, hi, per, info = dam_break_particles(n2=n2, resolution=resolution, side_walls=side_walls,
-                                               length=length)
-    cfg = make_config(info, lo, hi, per, correction)
+                                               length=length, c0=c0)
+    cfg = make_config(info, lo, hi, per, correction, dt=dt)
     label = f"dam_break n2={n2} res={resolution} {correction}"
     log(f"[{label}] {info['n_water']} water + {info['n_wall']} wall particles, dx = {info['dx']:.5g} m, "
         f"c0 = {info['c0']:.4g} m/s, dt = {cfg.dt:g} s, acoustic limit at rest "
