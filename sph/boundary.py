@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from .eos import tait_density, tait_sound_speed
-from .kernels import SUPPORT, kernel_factor, w_value
+from .kernels import kernel_factor, w_value
 from .vec import load3, pair_vector
 
 NO_SLIP = 0
@@ -38,7 +38,6 @@ def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, per
     """
     n, dim = x.shape
     ad = kernel_factor(h, dim)
-    support2 = (SUPPORT * h) ** 2
     gx, gy, gz = gravity[0], gravity[1], gravity[2] if dim == 3 else 0.0
     for i in prange(n):
         if kind[i] != wall_kind:
@@ -55,8 +54,6 @@ def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, per
             if kind[j] != water_kind:
                 continue
             dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
-            if r2 >= support2:
-                continue
             w = w_value(np.sqrt(r2), h, ad)
             sw += w
             sp += p[j] * w

@@ -65,21 +65,27 @@ def commit_id():
         return "unknown"
 
 
-def _timed_window(steps, correction, n_across):
-    """A fresh benchmark block: 2 untimed steps (compile or cache load, list build), then
-    ``steps`` timed ones. Returns (compile_s, wall_s, pairs within 2h (mean of start and end),
-    force evaluations, rebuilds, particles)."""
+def bench_simulation(correction="both", n_across=21):
+    """The benchmark block as a ready Simulation (also used by ``bench_steps``)."""
     c0 = 20.0
     P, dx, lo, hi = dam_break_block(n_across=n_across)
     h = 1.3 * dx
     dt = min(1e-4, 0.2 * h / c0)
     cfg = SPHConfig(dim=3, dx=dx, dt=dt, domain_lo=lo, domain_hi=hi, c0=c0, viscosity=1e-3,
                     alpha=0.02, correction=correction)
-    sim = Simulation(P, cfg, log=lambda *_: None)
+    return Simulation(P, cfg, log=lambda *_: None)
+
+
+def _timed_window(steps, correction, n_across):
+    """A fresh benchmark block: 2 untimed steps (compile or cache load, list build), then
+    ``steps`` timed ones. Returns (compile_s, wall_s, pairs within 2h (mean of start and end),
+    force evaluations, rebuilds, particles)."""
+    sim = bench_simulation(correction, n_across)
+    P = sim.particles
     t0 = time.perf_counter()
     sim.run(2)
     compile_s = time.perf_counter() - t0
-    radius = SUPPORT * cfg.h
+    radius = SUPPORT * sim.config.h
     nl = sim.neighbour_list()
     pairs0 = _pairs_within(sim.particles.x, nl.start, nl.index, radius, nl.box, nl.periodic)
     evals0, rebuilds0 = sim.stats["force_evals"], sim.stats["rebuilds"]

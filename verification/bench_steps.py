@@ -19,26 +19,20 @@ import time
 import numba
 import numpy as np
 
-from sph.config import SPHConfig
-from sph.simulation import Simulation
+from sph.particles import WATER
 
-from .bench import dam_break_block
+from .bench import bench_simulation
 
 
 def step_times(steps=40, correction="both"):
-    P, dx, lo, hi = dam_break_block()
-    c0 = 20.0
-    h = 1.3 * dx
-    cfg = SPHConfig(dim=3, dx=dx, dt=min(1e-4, 0.2 * h / c0), domain_lo=lo, domain_hi=hi, c0=c0,
-                    viscosity=1e-3, alpha=0.02, correction=correction)
-    sim = Simulation(P, cfg, log=lambda *_: None)
+    sim = bench_simulation(correction)
     sim.run(3)
     ts = []
     for _ in range(steps):
         t0 = time.perf_counter()
         sim.step()
         ts.append(time.perf_counter() - t0)
-    return np.array(ts), int(np.count_nonzero(P.kind == 0))
+    return np.array(ts), int(np.count_nonzero(sim.particles.kind == WATER))
 
 
 def main(argv=None):
