@@ -26,7 +26,7 @@ raw sum drops next to walls, which hold neither layer, and the Terzaghi column d
 The factor n^2 rho_w g / k is the paper's; with Darcy's q = n (v_f - v_s) = k i it is the exact
 seepage force n gamma_w i per unit volume, so k is the hydraulic conductivity. The consolidation
 coefficient of the two layers with fixed n is not the textbook k M / gamma_w but
-k / (n gamma_w (1/K_f + 1/M)) (derived in verification/cases/columns.py, ``run_terzaghi``;
+k / (n gamma_w (1/K_f + 1/M)) (derived in verification/cases/terzaghi.py, ``run_terzaghi``;
 the SPH column's p(y, t) history fits it to 0.7%, corrected model, dx = H/20).
 Without the Shepard normalisation the drag sum S_i is 0.76 in the wall-side columns and the top
 row (1.00 inside, h = 1.3 dx): the uncorrected Terzaghi column of 8 dx width drains with a

@@ -9,7 +9,8 @@ from sph.particles import SOIL, WALL, WATER
 from sph.simulation import Simulation
 from sph.soil import SoilRates
 from sph.soil_params import SoilParams
-from verification.cases.columns import ramp_scale, ramped_reference, run_column, run_terzaghi, soil_column, terzaghi_U
+from verification.cases.columns import run_column, soil_column
+from verification.cases.terzaghi import ramp_scale, ramped_reference, run_terzaghi, terzaghi_U
 from verification.geometry import DikeGeometry
 from verification.lattice import dike_particles
 
