@@ -1,4 +1,4 @@
-"""The parallel verify runner (verification/suite.py): workers, merging, failure isolation.
+"""The parallel verify runner (verification/runner.py, suite.py): workers, merging, failure isolation.
 
 Two cheap cases at --quick (the FEM checks, a few seconds; Poiseuille, a few seconds) run as two
 worker processes into a temporary directory; the parent alone writes metrics.csv, manifest.json
@@ -9,7 +9,8 @@ import json
 import pytest
 
 from verification.results import read_metrics
-from verification.suite import FAIL_ENV, Progress, expand_units, run_suite
+from verification.runner import Progress
+from verification.suite import FAIL_ENV, expand_units, run_suite
 
 
 def _run(tmp_path, names):
