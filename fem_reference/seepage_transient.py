@@ -89,7 +89,10 @@ def solve_transient(mesh, bcs: SeepageBoundaries, mat: SeepageMaterial, steps, *
     """Backward-Euler run over the step times ``steps`` (increasing, > 0).
 
     ``schedule``: {head boundary name: level(t)} (others keep their level). Initial state
-    ``h0`` (default: the steady solution at the t = 0 levels). ``output_times`` must be step
+    ``h0`` (default: the steady solution at the t = 0 levels): the nodal total head at t = 0,
+    any field, e.g. a given water table ``h0 = y_w(x)`` (hydrostatic below it, dry above it:
+    ``h0 - y < 0`` there is the unsaturated side of the band); the head and seepage-face
+    conditions act from the first step on. ``output_times`` must be step
     times; the last step is always kept. ``tol``, ``max_iter``, ``relax`` as in
     :func:`fem_reference.seepage_steady.solve_steady`, per step (``anderson``: depth of the
     Anderson acceleration, which the wetting front of a fast rise needs).
@@ -117,6 +120,9 @@ def solve_transient(mesh, bcs: SeepageBoundaries, mat: SeepageMaterial, steps, *
         h, active_nodes = s0.h.copy(), set(s0.face_nodes.tolist())
     else:
         h = np.asarray(h0, float).copy()
+        if h.shape != y.shape or not np.all(np.isfinite(h)):
+            raise ValueError(f"h0 must be a finite nodal head array of shape {y.shape} (m); got "
+                             f"shape {h.shape}")
         active_nodes = set()
     scale = max(head_range(levels(0.0)), head_range(levels(steps[-1])))
     theta0 = water_content(h - y, mat, band)[0]

@@ -126,8 +126,9 @@ CHECKS = [
     *[Check("dike_seepage", "sph_corrected", "rel_l2_vs_fem", lim,
             f"dike seepage section {s}: corrected SPH {q} within {lim:.0%} (rel. L2) of FEM", quantity=q, section=str(s))
       for q, lim in (("p", 0.05), ("syy_eff", 0.03), ("syy", 0.02)) for s in (1, 2, 3)],
-    Check("dike_seepage_transient", "sph_corrected", "phreatic_max_dist_dx", 2.0,
-          "dike seepage transient: corrected SPH phreatic line within 2 dx of FEM at the stated times"),
+    *[Check("dike_seepage_transient", "sph_corrected", "phreatic_max_dist_dx", 2.0,
+            f"dike seepage transient at {t[1:-2]} t_s: corrected SPH phreatic line within 2 dx of the FEM transient",
+            section=t) for t in ("t0.1ts", "t0.25ts", "t0.5ts")],   # dike_seepage_sph.TRANSIENT_FRACTIONS
     # Failure (issue 13)
     Check("slope_griffiths_lane", "fem", "fos", 1.36, "Griffiths & Lane Example 1: FEM FOS >= 1.36", op=">="),
     Check("slope_griffiths_lane", "fem", "fos", 1.42, "Griffiths & Lane Example 1: FEM FOS <= 1.42"),

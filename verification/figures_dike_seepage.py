@@ -12,8 +12,11 @@ sigma' = sigma + p I (effective = total + p).
   cumulative added / removed mass over rho_w, sliding window of 0.1 t_s), section discharges at
   sections 1-3, the FEM discharge.
 - ``dike_seepage_sections.png``: p, syy_eff and syy on sections 1-3, FEM and both SPH models.
+- ``dike_seepage_transient.png`` (with ``transient``, a ``dike_seepage_sph.DikeTransientFEM``): the
+  phreatic lines of the FEM transient and of both SPH models at each recorded time, one panel per
+  time, with the starting line and the FEM steady line.
 
-``make_dike_seepage_figures(results, ref, out_dir)``: ``results`` are
+``make_dike_seepage_figures(results, ref, out_dir, transient=None)``: ``results`` are
 ``dike_seepage_sph.DikeSPHResult``, ``ref`` the FEM ``DikeSeepageReference``; returns the paths.
 """
 from __future__ import annotations
@@ -165,10 +168,50 @@ def sections(results, ref, path) -> Path:
     return Path(path)
 
 
-def make_dike_seepage_figures(results, ref, out_dir) -> list[Path]:
+def transient_lines(results, tref, path) -> Path:
+    """Phreatic lines at the recorded times: FEM transient (black), SPH models (colours), the
+    starting line (grey dotted), the FEM steady line (grey); a band of +-2 dx around the FEM line
+    (the acceptance)."""
+    g = tref.steady.geometry
+    labels = tref.labels
+    x0 = g.x_riverside_toe + g.riverside_slope * (g.river_level - g.foundation_depth)
+    xs = np.linspace(x0, g.x_landside_toe, 201)
+    start = np.minimum(g.water_table_y(xs), g.ground_surface_y(xs))
+    steady = tref.steady.phreatic_line()
+    fig, axes = plt.subplots(len(labels), 1, figsize=(9, 2.3 * len(labels)), constrained_layout=True, sharex=True)
+    axes = np.atleast_1d(axes)
+    dx = results[0].dx
+    for ax, lab, t in zip(axes, labels, tref.times):
+        fl = tref.phreatic_line(lab)
+        ax.fill_between(fl[:, 0], fl[:, 1] - 2 * dx, fl[:, 1] + 2 * dx, color="0.85", lw=0, label="FEM +- 2 dx")
+        ax.plot(xs, start, ":", color="0.4", lw=1.0, label="start (t = 0, both)")
+        ax.plot(steady[:, 0], steady[:, 1], "-", color="0.6", lw=0.8, label="FEM steady")
+        ax.plot(fl[:, 0], fl[:, 1], "k-", lw=1.3, label="FEM transient")
+        for r in results:
+            tr = r.transient
+            if lab in tr["labels"]:
+                line = tr["lines"][tr["labels"].index(lab)]
+                ax.plot(line[:, 0], line[:, 1], "--", color=COLOURS[_name(r)], lw=1.1, label=f"SPH {_name(r)}")
+        _outline(ax, g)
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"t = {lab[1:-2]} t_s = {t:.3f} s (SPH: mean over {results[0].transient['width']:.3f} s), "
+                     f"dx = {dx:g} m", fontsize=9)
+        ax.set_xlim(x0 - 0.1, g.x_landside_toe + 0.1)
+        ax.set_ylim(0.0, g.crest_level + 0.02)
+    axes[-1].set_xlabel("x (m)")
+    axes[0].legend(fontsize=6, ncol=3, loc="upper right")
+    fig.savefig(path, dpi=140)
+    plt.close(fig)
+    return Path(path)
+
+
+def make_dike_seepage_figures(results, ref, out_dir, transient=None) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return [p_map(results, ref, out / "dike_seepage_p_map.png"),
-            flow_vectors(results, ref, out / "dike_seepage_flow.png"),
-            discharge(results, ref, out / "dike_seepage_discharge.png"),
-            sections(results, ref, out / "dike_seepage_sections.png")]
+    paths = [p_map(results, ref, out / "dike_seepage_p_map.png"),
+             flow_vectors(results, ref, out / "dike_seepage_flow.png"),
+             discharge(results, ref, out / "dike_seepage_discharge.png"),
+             sections(results, ref, out / "dike_seepage_sections.png")]
+    if transient is not None:
+        paths.append(transient_lines(results, transient, out / "dike_seepage_transient.png"))
+    return paths

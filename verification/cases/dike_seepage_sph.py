@@ -44,6 +44,15 @@ particles): the foundation an integer number of lattice rows, so the soil's top 
 the original ground as in the FEM (at 0.02 m the lattice puts a row on the ground line); what this
 shared machine affords for both models in make verify (docs/sph_seepage.md, "The dike": cost).
 Finer: ``run_dike(dx=0.0225)`` (depth / 4) or the dike's verification spacing ``dx=0.01``.
+
+Transient (``dike_seepage_transient``; docs/sph_seepage.md, "Transient"). The same run records its
+phreatic line (``pore_water_top``) at t = 0 and around ``TRANSIENT_FRACTIONS`` t_s (each the mean
+over the samples within ``TRANSIENT_WIDTH`` t_s centred on the time, a few lines, no snapshots);
+``fem_transient`` runs the FEM transient of this history: initial head the starting straight line
+(hydrostatic below it, dry above it, as the SPH's pore water), river and landside levels held from
+t = 0 (the SPH river stands at its level from t = 0, held by the inflow region), the run's k, the
+specific yield n, the specific storage of the SPH's Biot water and elastic skeleton
+(``sph_specific_storage``); ``transient_rows`` compares the lines (``phreatic_distance_dx``).
 """
 from __future__ import annotations
 
@@ -77,6 +86,12 @@ RHO_S = 2644.0
 T_END_FRACTION = 2.0       # run length / t_s (make verify; docs/sph_seepage.md "The dike": cost)
 WINDOW_FRACTION = 0.75     # measuring window (the run's last part) / t_s
 QUICK = dict(rows=2, t_end_fraction=1.0, window_fraction=0.4)
+# Transient: times / t_s of the compared lines (docs/sph_seepage.md, "Transient": the FEM line has
+# made 2/3 of its rise at 0.1 t_s, 9/10 at 0.25 and is within 1 mm of steady at 0.5), and the width
+# / t_s of the window centred on each time over which the SPH line is averaged (the line jitters by
+# the particles' motion; the symmetric mean is the line at the time to second order)
+TRANSIENT_FRACTIONS = (0.1, 0.25, 0.5)
+TRANSIENT_WIDTH = 0.04
 SECTION_QUANTITIES = ("p", "syy_eff", "syy")
 # The dam's seepage model with water.py's own continuity and without the transition drag, i.e. the
 # model before 374c060 (the rate functions [InterfacePorosity, water_rates, SoilRates, PoreWater("biot")]):
@@ -125,16 +140,27 @@ class DikeSPHResult:
     inertia: float
     snapshot: dict = field(default=None, repr=False)
     history: dict = field(default=None, repr=False)
+    transient: dict = field(default=None, repr=False)   # recorded lines (run_dike: "transient")
+
+
+def transient_label(fraction: float) -> str:
+    """Section label of a transient row: the time as a fraction of t_s, e.g. 't0.25ts'."""
+    return f"t{fraction:g}ts"
 
 
 def run_dike(dx=None, correction="both", k=DEFAULT_K, geometry: DikeGeometry | None = None,
              river_fraction=RIVER_FRACTION, E=E_SKELETON, nu=NU, porosity=POROSITY, rho_s=RHO_S,
              t_end_fraction=T_END_FRACTION, window_fraction=WINDOW_FRACTION, t_end=None, every=20,
-             sample_every=200, alpha_water=ALPHA_WATER, model_options=None, log=None) -> DikeSPHResult:
+             sample_every=200, alpha_water=ALPHA_WATER, model_options=None, log=None,
+             transient_fractions=TRANSIENT_FRACTIONS, transient_width=TRANSIENT_WIDTH) -> DikeSPHResult:
     """Run the seepage dike (module docstring) to ``t_end_fraction`` t_s (or ``t_end`` s where the
     river is at the ground and there is no flow); rates and means over the last
     ``window_fraction`` t_s (of ``t_end`` where ``t_end`` is given). ``model_options``: keyword
-    arguments of ``seepage_sph.seepage_model`` (default ``MODEL_OPTIONS``; ``{}`` its defaults)."""
+    arguments of ``seepage_sph.seepage_model`` (default ``MODEL_OPTIONS``; ``{}`` its defaults).
+    ``transient_fractions``: times / t_s at which the phreatic line is recorded (mean over the
+    samples within ``transient_width`` t_s centred on each; a time whose window is not inside the
+    run is skipped), with the line at t = 0, in ``result.transient`` (``labels``, ``times``,
+    ``lines``, ``samples``, ``initial``)."""
     if not (isinstance(k, (int, float)) and math.isfinite(k) and k > 0):
         raise ValueError(f"parameter 'k' must be > 0 (hydraulic conductivity, m/s; got {k!r})")
     if correction not in MODEL_NAMES:
@@ -157,6 +183,13 @@ def run_dike(dx=None, correction="both", k=DEFAULT_K, geometry: DikeGeometry | N
     if not 0 < window < t_end:
         raise ValueError(f"parameter 'window_fraction' must give a window in (0, t_end = {t_end:g} s) "
                          f"(got {window:g} s)")
+    fr_tr = tuple(float(f) for f in transient_fractions)
+    if not all(math.isfinite(f) and f > 0 for f in fr_tr) or list(fr_tr) != sorted(set(fr_tr)):
+        raise ValueError(f"parameter 'transient_fractions' must be increasing numbers > 0 (times / t_s; "
+                         f"got {transient_fractions!r})")
+    if not (math.isfinite(transient_width) and 0 < transient_width <= (fr_tr[0] if fr_tr else 1.0)):
+        raise ValueError(f"parameter 'transient_width' must be in (0, first transient fraction] (t_s; "
+                         f"got {transient_width!r})")
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, alpha=1.0)
     c0 = 10 * math.sqrt(2 * G * max(g.river_level, g.foundation_depth))
     setup = dike_particles(g, dx, sp, c0, every=every)
@@ -183,12 +216,24 @@ def run_dike(dx=None, correction="both", k=DEFAULT_K, geometry: DikeGeometry | N
     acc = {"p": np.zeros(nid), "s": np.zeros((nid, 4)), "n": [0],
            "top": [np.zeros(len(xc)), np.zeros(len(xc))], "top_n": [np.zeros(len(xc)), np.zeros(len(xc))]}
     hist = {"t": [], "q_sec": [], "m_river": [], "m_water": []}
+    # transient lines: [sum, count] per column and the sampled times, per stated time (flow only)
+    t_tr = [f * ts for f in fr_tr if (f + 0.5 * transient_width) * ts <= t_end] if flow else []
+    half_w = 0.5 * transient_width * ts if flow else 0.0
+    tr_acc = [[np.zeros(len(xc)), np.zeros(len(xc)), []] for _ in t_tr]
+    line0 = np.minimum(pore_water_top(sim.particles, xc, dx), g.ground_surface_y(xc))
     inflow = setup.regions.inflow[0] if setup.regions.inflow else None
     outflow = setup.regions.outflow[0]
     last = [0]
     xs_sec = list(g.section_x)
 
     def sample(s):
+        for (tk, a) in zip(t_tr, tr_acc):
+            if abs(s.t - tk) <= half_w:
+                top = pore_water_top(s.particles, xc, dx)
+                ok = np.isfinite(top)
+                a[0][ok] += top[ok]
+                a[1][ok] += 1
+                a[2].append(s.t)
         if s.step_count - last[0] < sample_every:
             return
         last[0] = s.step_count
@@ -261,7 +306,20 @@ def run_dike(dx=None, correction="both", k=DEFAULT_K, geometry: DikeGeometry | N
     res.history["m_water_start"] = m_water_start
     res.history["m_water_end"] = float(P.m[w].sum())
     res.history["n_end"] = int(P.n)
-    res.history["params"] = dict(E=E, nu=nu, rho_s=rho_s, porosity=porosity)
+    res.history["params"] = dict(E=E, nu=nu, rho_s=rho_s, porosity=porosity, c0=c0)
+
+    def _line(top):
+        top = np.minimum(top, g.ground_surface_y(xc))    # over the slope under the river: the surface
+        ok = np.isfinite(top)
+        return np.column_stack([xc[ok], top[ok]])
+
+    done = [j for j, a in enumerate(tr_acc) if len(a[2])]
+    res.transient = {"fractions": [fr_tr[j] for j in done], "labels": [transient_label(fr_tr[j]) for j in done],
+                     "times": [t_tr[j] for j in done], "t_mean": [float(np.mean(tr_acc[j][2])) for j in done],
+                     "samples": [len(tr_acc[j][2]) for j in done],
+                     "lines": [_line(np.where(tr_acc[j][1] > 0, tr_acc[j][0] / np.maximum(tr_acc[j][1], 1), np.nan))
+                               for j in done],
+                     "initial": _line(line0), "width": transient_width * ts if flow else 0.0}
     if log:
         log(f"[dike_seepage {MODEL_NAMES[correction]}] dx = {dx:g} m, k = {k:g} m/s: q_in {q_in:.5g}, q_out "
             f"{q_out:.5g} m^2/s; sections {', '.join(f'{v:.4g}' for v in q_sec)}; {res.steps} steps, {wall_s:.0f} s")
@@ -281,6 +339,128 @@ def fem_reference(r: DikeSPHResult, element_size=FEM_ELEMENT_SIZE):
     params = SoilParameters(E=sp.get("E", E_SKELETON), nu=sp.get("nu", NU), grain_density=sp.get("rho_s", RHO_S),
                             porosity=sp.get("porosity", POROSITY), water_density=RHO_W, g=G)
     return dike_reference(r.geometry, k=r.k, element_size=element_size, params=params, river_fraction=None)
+
+
+def sph_specific_storage(params: dict, rho_w=RHO_W, g=G) -> float:
+    """S_s (1/m) of the SPH's saturated zone: Biot's storage law of the "biot" pore water
+    (sph/pore_water.py: (n / K_f) dp_f/dt = -div q - div v_s, incompressible grains) with the water's
+    modulus K_f = rho_w c0^2 (the Tait EOS at rest) and the elastic skeleton's 1D (oedometric)
+    compressibility m_v = (1 + nu)(1 - 2 nu) / (E (1 - nu)): S_s = rho_w g (n / K_f + m_v)."""
+    n, E, nu, c0 = params["porosity"], params["E"], params["nu"], params["c0"]
+    return rho_w * g * (n / (rho_w * c0 ** 2) + (1 + nu) * (1 - 2 * nu) / (E * (1 - nu)))
+
+
+@dataclass
+class DikeTransientFEM:
+    """FEM transient of an SPH run's history (``fem_transient``): snapshots (``SeepageResult``) at
+    ``times`` (s; labels ``labels``), the steady reference it starts from the mesh of, the
+    material (k, S_y = n, S_s), the river level held from t = 0."""
+    result: object
+    times: list
+    labels: list
+    steady: object
+    material: object
+    solve_s: float
+
+    def at(self, label: str):
+        return self.result.at(self.times[self.labels.index(label)])
+
+    def phreatic_range(self, label: str) -> tuple[float, float]:
+        """From the river on the riverside slope (held level) to the exit point at that time (the
+        landside toe while no water leaves through the slope)."""
+        g = self.steady.geometry
+        x_in = g.x_riverside_toe + g.riverside_slope * (g.river_level - g.foundation_depth)
+        ex = self.at(label).exit_point()
+        return x_in, (g.x_landside_toe if ex is None else float(ex[0]))
+
+    def phreatic_line(self, label: str, n: int = 201) -> np.ndarray:
+        from fem_reference.dike import ground_y
+        out = self.steady.outline
+        return self.at(label).phreatic_line(self.phreatic_range(label), n, ground=lambda x: ground_y(out, x))
+
+
+def fem_transient(r: DikeSPHResult, ref=None, element_size=FEM_ELEMENT_SIZE, refine=1) -> DikeTransientFEM:
+    """The FEM transient with the SPH run's own history (module docstring, "Transient"): on the
+    mesh of the steady reference ``ref`` (default ``fem_reference(r, element_size)``), initial head
+    h0 = the starting straight line ``geometry.water_table_y(x)`` (the SPH's pore water is
+    hydrostatic below it and absent above it: the FEM's psi = h0 - y < 0 there is dry), the river
+    and landside heads held from t = 0, k = r.k, S_y = n, S_s = ``sph_specific_storage``; steps
+    t_s / (200 r) growing by 1.05^(1/r) up to t_s / (50 r), r = ``refine``, hitting the recorded
+    times (r = 1 -> 2 moves the line by < 0.2 mm at element 0.01 m, docs/sph_seepage.md)."""
+    from fem_reference.seepage import SeepageMaterial
+    from fem_reference.seepage_transient import solve_transient, time_grid
+    tr = r.transient or {}
+    if not tr.get("times"):
+        raise ValueError("parameter 'r' has no recorded transient lines (run_dike's transient_fractions "
+                         "within its run)")
+    ref = ref if ref is not None else fem_reference(r, element_size)
+    st = ref.steady
+    sp = r.history["params"]
+    m0 = st.material
+    mat = SeepageMaterial(k=m0.k, porosity=m0.porosity, residual=m0.residual, band=m0.band,
+                          band_position=m0.band_position, specific_yield=sp["porosity"],
+                          specific_storage=sph_specific_storage(sp), water_density=m0.water_density, g=m0.g)
+    ts = r.time_scale
+    times = list(tr["times"])
+    steps = time_grid(max(times), ts / (200 * refine), growth=1.05 ** (1.0 / refine), dt_max=ts / (50 * refine),
+                      include=times)
+    t0 = time.perf_counter()
+    h0 = r.geometry.water_table_y(st.mesh.p[0])
+    res = solve_transient(st.mesh, st.bcs, mat, steps, output_times=times, h0=h0, op=st.op)
+    return DikeTransientFEM(res, times, list(tr["labels"]), ref, mat, time.perf_counter() - t0)
+
+
+def mean_rise_fraction(y, geometry, steady) -> float:
+    """How far a phreatic line ``y(x)`` has come from the starting line towards the FEM steady one:
+    mean(y - y_start) / mean(y_steady - y_start) over the steady line's range (0 at the start, 1
+    steady); y_start = min(water table, ground)."""
+    x = np.linspace(*steady.phreatic_range(), 201)
+    start = np.minimum(geometry.water_table_y(x), geometry.ground_surface_y(x))
+    return float(np.nanmean(np.asarray(y(x), float) - start) / np.nanmean(np.asarray(steady.phreatic_y(x)) - start))
+
+
+def transient_rows(r: DikeSPHResult, tref: DikeTransientFEM, case: str = "dike_seepage_transient") -> list[dict]:
+    """Per recorded time (section = its label, ``transient_label``): ``phreatic_max_dist_dx`` and
+    ``phreatic_mean_dist_dx`` of the SPH line from the FEM transient's line at that time, over the
+    FEM line's range then (``phreatic_distance_dx``), and the line's ``mean_rise_fraction`` (against
+    the FEM's in ``fem_transient_rows``: a lag shows there); section ``t0``: the starting lines (the
+    SPH's particle line against the FEM's h0 line, the same straight line up to the lattice's dx/2)."""
+    from ..results import metric_row
+    m = MODEL_NAMES[r.correction]
+    tr = r.transient
+    g = r.geometry
+    x_in = g.x_riverside_toe + g.riverside_slope * (g.river_level - g.foundation_depth)
+    mean0, max0 = phreatic_distance_dx(lambda x: np.minimum(g.water_table_y(x), g.ground_surface_y(x)),
+                                       tr["initial"], r.dx, x_range=(x_in, g.x_landside_toe))
+    rows = [metric_row(case, m, "phreatic_max_dist_dx", max0, "dx", "", "t0"),
+            metric_row(case, m, "phreatic_mean_dist_dx", mean0, "dx", "", "t0")]
+    for lab, line, n_s in zip(tr["labels"], tr["lines"], tr["samples"]):
+        mean_d, max_d = phreatic_distance_dx(tref.at(lab).phreatic_y, line, r.dx, x_range=tref.phreatic_range(lab))
+        rise = mean_rise_fraction(lambda x: np.interp(x, line[:, 0], line[:, 1]), g, tref.steady)
+        rows += [metric_row(case, m, "phreatic_max_dist_dx", max_d, "dx", "", lab),
+                 metric_row(case, m, "phreatic_mean_dist_dx", mean_d, "dx", "", lab),
+                 metric_row(case, m, "mean_rise_fraction", rise, "1", "", lab),
+                 metric_row(case, m, "line_samples", n_s, "1", "", lab)]
+    return rows
+
+
+def fem_transient_rows(tref: DikeTransientFEM, dx: float, case: str = "dike_seepage_transient") -> list[dict]:
+    """The FEM side: each time (s), how far the FEM line has moved from the starting line by then
+    (max, in the SPH's dx: the score of a line that stood still), S_s, the solve's water balance."""
+    from ..results import metric_row
+    g = tref.steady.geometry
+    rows = [metric_row(case, "fem", "specific_storage", tref.material.ss, "1/m"),
+            metric_row(case, "fem", "specific_yield", tref.material.sy, "1"),
+            metric_row(case, "fem", "start_mass_balance_rel_err", tref.result.mass_balance_rel_err, "1"),
+            metric_row(case, "fem", "start_solve_s", tref.solve_s, "s")]
+    for lab, t in zip(tref.labels, tref.times):
+        x = np.linspace(*tref.phreatic_range(lab), 201)
+        shift = np.nanmax(np.abs(tref.at(lab).phreatic_y(x) - np.minimum(g.water_table_y(x), g.ground_surface_y(x))))
+        rows += [metric_row(case, "fem", "time", t, "s", "", lab),
+                 metric_row(case, "fem", "phreatic_shift_from_start_dx", shift / dx, "dx", "", lab),
+                 metric_row(case, "fem", "mean_rise_fraction", mean_rise_fraction(tref.at(lab).phreatic_y, g,
+                                                                                  tref.steady), "1", "", lab)]
+    return rows
 
 
 def comparison_rows(r, ref, case: str = "dike_seepage") -> list[dict]:
@@ -360,10 +540,17 @@ def run_all(quick: bool = False, out_dir=None, log=print, k: float = DEFAULT_K, 
     rows = []
     for r in results:
         rows += comparison_rows(r, ref) + run_rows(r, ref)
+    tref = None
+    if results[0].transient and results[0].transient["times"]:
+        # the FEM transient of the runs' common history (same start, levels, k, n, storage)
+        tref = fem_transient(results[0], ref)
+        rows += fem_transient_rows(tref, results[0].dx)
+        for r in results:
+            rows += transient_rows(r, tref)
     if out_dir is not None:
         try:
             from ..figures_dike_seepage import make_dike_seepage_figures
-            make_dike_seepage_figures(results, ref, Path(out_dir) / "figures")   # the report lists reports/figures
+            make_dike_seepage_figures(results, ref, Path(out_dir) / "figures", transient=tref)   # the report lists reports/figures
         except Exception as e:   # a figure must not lose the rows
             log(f"[dike_seepage] figures failed: {e!r}")
     return rows
@@ -387,9 +574,12 @@ if __name__ == "__main__":
                      log=print)
         ref = fem_reference(r)
         rs = comparison_rows(r, ref) + run_rows(r, ref)
+        tref = fem_transient(r, ref) if r.transient["times"] else None
+        if tref is not None:
+            rs += fem_transient_rows(tref, r.dx) + transient_rows(r, tref)
         if a.out:
             from verification.figures_dike_seepage import make_dike_seepage_figures
-            make_dike_seepage_figures([r], ref, a.out)
+            make_dike_seepage_figures([r], ref, a.out, transient=tref)
     else:
         rs = run_all(a.quick, a.out, k=a.k, dx=a.dx)
     for row in rs:
