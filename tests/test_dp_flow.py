@@ -130,3 +130,19 @@ def test_layer_sliding_on_the_rough_floor_decelerates_at_the_cone_friction(resol
 def test_bad_input_is_refused_by_name(kw, name):
     with pytest.raises(ValueError, match=name):
         run_infinite_slope(**kw)
+
+
+def test_layer_spreading_on_a_smooth_floor_follows_the_active_state():
+    """Extension (the column collapse's kinematics): a layer 6 H long released against a smooth
+    wall on a smooth floor spreads as Savage & Hutter's shallow dam break with K = K_a
+    (verification/cases/spreading_layer.py). Fitted K / K_a measured 0.93-0.95 (phi 30, H/10;
+    0.85-0.91 at H/20, 0.84-0.91 corrected): the shallow theory neglects the vertical
+    accelerations that slow a deep release, so K below K_a is the approximation's; K above K_a by
+    more than 5% would be a skeleton weaker in extension than the cone's active state. A fluid
+    (K = 1) and the elastic at-rest state (K0 = 0.43, +22%) are outside [0.8, 1.05] K_a."""
+    from verification.cases.spreading_layer import active_coefficient, run_spreading
+    r = run_spreading(phi=30.0, resolution=10, times=(0.35, 0.5))
+    assert r.K_a == pytest.approx(active_coefficient(30.0))
+    assert r.K_a == pytest.approx(0.35100, abs=1e-5)
+    for k in r.K_fit:
+        assert 0.8 * r.K_a < k < 1.05 * r.K_a, r
