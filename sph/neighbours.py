@@ -170,6 +170,104 @@ def build_neighbour_list(x, lo, cell, ncell, radius, box, periodic, kind, skip_k
     return start, index, largest
 
 
+@njit(parallel=True, cache=True)
+def half_list(start, index, kind, targets, neighbour_kinds, self_kind):
+    """Each pair of the list once, for the rows of ``targets`` (issue 15's half list).
+
+    Row i (a particle of ``targets``, all of kind ``self_kind``) keeps its neighbours j of
+    ``neighbour_kinds`` that are not of ``self_kind`` (walls: the pair is in no other target
+    row) and those of ``self_kind`` with j > i (the pair i-j, j > i, is in row i only, not in
+    row j). The full list is symmetric (both directions are the same test of the same r^2), so
+    every pair of two targets appears exactly once. Order within a row: the full list's. Returns
+    (hstart, hindex) as CSR over all particles (rows of other particles empty), hindex as int32.
+    """
+    n = start.shape[0] - 1
+    counts = np.zeros(n, dtype=np.int64)
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        c = 0
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            k = kind[j]
+            if neighbour_kinds[k] and (k != self_kind or j > i):
+                c += 1
+        counts[i] = c
+    hstart = np.empty(n + 1, dtype=np.int64)
+    hstart[0] = 0
+    for i in range(n):
+        hstart[i + 1] = hstart[i] + counts[i]
+    hindex = np.empty(hstart[n], dtype=np.int32)
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        w = hstart[i]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            k = kind[j]
+            if neighbour_kinds[k] and (k != self_kind or j > i):
+                hindex[w] = j
+                w += 1
+    return hstart, hindex
+
+
+@njit(cache=True)
+def half_chunks(targets, hstart, hindex, kind, self_kind, nchunk):
+    """Split the rows of a half list into ``nchunk`` contiguous chunks of about equal pair count,
+    and lay out where each chunk puts its contributions to rows beyond its own.
+
+    Chunk c owns the targets ``targets[tb[c]:tb[c + 1]]`` and the particle index range
+    [own[c], own[c + 1]) (own[nchunk] = n). A pair i-j of the half list adds to row j > i: inside
+    the chunk's own range it adds there, beyond it (j >= own[c + 1]) into the chunk's spill rows
+    ``n + soff[c] + (j - own[c + 1])``, of which there are ``slen[c]``. Returns (tb, own, soff, slen).
+    Each chunk is processed by one thread in row order and the spills are added afterwards in
+    chunk order, so the sums are deterministic and do not depend on the number of threads.
+    """
+    n = hstart.shape[0] - 1
+    nt = targets.shape[0]
+    total = 0
+    for t in range(nt):
+        i = targets[t]
+        total += hstart[i + 1] - hstart[i]
+    tb = np.empty(nchunk + 1, dtype=np.int64)
+    tb[0] = 0
+    c = 1
+    acc = 0
+    for t in range(nt):
+        if c >= nchunk:
+            break
+        while c < nchunk and acc * nchunk >= c * total:
+            tb[c] = t
+            c += 1
+        i = targets[t]
+        acc += hstart[i + 1] - hstart[i]
+    while c < nchunk:
+        tb[c] = nt
+        c += 1
+    tb[nchunk] = nt
+    own = np.empty(nchunk + 1, dtype=np.int64)
+    for c in range(nchunk):
+        own[c] = targets[tb[c]] if tb[c] < nt else n
+    own[nchunk] = n
+    for c in range(nchunk - 1, 0, -1):    # empty chunks own nothing
+        if own[c] > own[c + 1]:
+            own[c] = own[c + 1]
+    own[0] = 0
+    slen = np.zeros(nchunk, dtype=np.int64)
+    for c in range(nchunk):
+        top = -1
+        for t in range(tb[c], tb[c + 1]):
+            i = targets[t]
+            for q in range(hstart[i], hstart[i + 1]):
+                j = hindex[q]
+                if kind[j] == self_kind and j > top:
+                    top = j
+        if top >= own[c + 1]:
+            slen[c] = top - own[c + 1] + 1
+    soff = np.zeros(nchunk + 1, dtype=np.int64)
+    for c in range(nchunk):
+        soff[c + 1] = soff[c] + slen[c]
+    return tb, own, soff, slen
+
+
 def cell_sort_order(x, lo, cell, ncell):
     """Stable permutation that sorts particles by cell, so neighbours are close in memory."""
     keys = cell_keys(x, lo, cell, ncell)

@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from . import boundary, correction, eos, water
+from . import boundary, correction, eos, neighbours, water
 from .kinds import IS_WALL, WALL, WATER, WATER_NEIGHBOURS
 
 WATER_AND_WALL = WATER_NEIGHBOURS   # kept name: the kinds the water layer's sums run over
@@ -25,6 +25,13 @@ WATER_AND_WALL = WATER_NEIGHBOURS   # kept name: the kinds the water layer's sum
 # fast-math associates the viscous term of the new loop differently: velocities differ in the last
 # bit (1e-16 relative). False runs the single passes of before, bit for bit.
 SHARED_PAIRS = True
+# With SHARED_PAIRS: each water-water pair once (the half list, water.continuity_half /
+# momentum_half), its contributions added to both rows in a fixed order (chunks, no atomics): the
+# same numbers on any number of threads, but the sums are taken in another order than the
+# gather passes', so results differ from them by round-off (docs/performance.md). False runs the
+# gather passes over the full list (continuity_pairs, water_momentum_pairs), bit for bit as
+# before. The particle-wise momentum correction (mode 3) is not antisymmetric and always gathers.
+HALF_PAIRS = True
 
 
 @njit(cache=True)
@@ -81,6 +88,32 @@ def pair_buffers(ws, nl):
     return buf
 
 
+def half_pairs(ws, nl, targets, kind):
+    """The half list of the water rows and its chunks (``neighbours.half_list``, ``half_chunks``),
+    built once per neighbour list (kept on the list object, which a rebuild replaces), and the
+    scratch of the half-list passes on the workspace: kept pairs (j as int32, F), their count per
+    row, m/rho, p/rho^2 and the accumulators (rows of all particles plus the chunks' spill rows).
+    Reallocated only when a rebuilt list outgrows them (25% margin): an event, not a cost of the
+    time loop; every evaluation rewrites what it reads."""
+    half = getattr(nl, "_water_half", None)
+    if half is None:
+        hstart, hindex = neighbours.half_list(nl.start, nl.index, kind, targets, WATER_AND_WALL, WATER)
+        half = (hstart, hindex) + tuple(neighbours.half_chunks(targets, hstart, hindex, kind, WATER,
+                                                               water.HALF_CHUNKS))
+        nl._water_half = half
+    n = ws.p.shape[0]
+    need = half[1].shape[0]
+    rows = n + int(half[4][-1])
+    buf = getattr(ws, "_water_half", None)
+    if buf is None or buf[2].shape[0] != n or buf[0].shape[0] < need or buf[5].shape[0] < rows:
+        room = int(need * 1.25) + 16
+        acc_rows = n + int((rows - n) * 1.25) + 16
+        buf = (np.empty(room, dtype=np.int32), np.empty(room), np.zeros(n, dtype=np.int64), np.empty(n),
+               np.empty(n), np.empty((acc_rows, water.ACC_CONT)), np.empty((acc_rows, 3)))
+        ws._water_half = buf
+    return half, buf
+
+
 def water_rates(P, cfg, nl, ws, g, damping, stats):
     """Fill ws.dv and ws.drho for the water layer (and the wall fields it needs)."""
     start, index = nl.start, nl.index
@@ -104,6 +137,23 @@ def water_rates(P, cfg, nl, ws, g, damping, stats):
         water.water_momentum(P.x, P.v, ws.v_ext, P.m, P.rho, ws.p, P.kind, targets, start, index, h, box, per,
                              WATER, WATER_AND_WALL, ws.L, momentum_mode(cfg, use_gradient), ws.c, cfg.alpha,
                              cfg.beta, cfg.viscosity, ws.dv)
+        add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
+        return
+    mode = momentum_mode(cfg, use_gradient)
+    if HALF_PAIRS and mode != 3:
+        (hstart, hindex, tb, own, soff, slen), (pair_j, pair_f, pair_n, vol, pr, acc, acc3) = \
+            half_pairs(ws, nl, targets, P.kind)
+        water.per_particle_ratios(P.m, P.rho, ws.p, vol, pr)
+        water.continuity_half(P.x, P.v, P.m, vol, P.kind, P.normal, targets, hstart, hindex, h, box, per, WATER,
+                              IS_WALL, use_gradient, tb, own, soff, slen, acc, pair_j, pair_f, pair_n)
+        water.continuity_finish(targets, P.dim, own, soff, slen, acc, use_gradient, cfg.eig_min, ws.L, ws.regular,
+                                ws.drho)
+        if use_gradient:
+            stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, WATER)
+        water.momentum_half(P.x, P.v, ws.v_ext, P.m, P.rho, pr, P.kind, targets, hstart, pair_j, pair_f, pair_n, h,
+                            box, per, WATER, ws.L, mode, ws.c, cfg.alpha, cfg.beta, cfg.viscosity, tb, own, soff,
+                            slen, acc3)
+        water.momentum_finish(targets, own, soff, slen, acc3, ws.dv)
         add_body_force(ws.dv, P.v, P.kind, WATER, g, damping)
         return
     pair_j, pair_f, pair_n, vol, pr = pair_buffers(ws, nl)

@@ -447,3 +447,307 @@ def water_momentum_pairs(x, v, v_ext, m, rho, pr, kind, targets, start, pair_j, 
         dv[i, 1] = ay
         if dim == 3:
             dv[i, 2] = az
+
+
+# ---------------------------------------------------------------------------------------------
+# The half list (issue 15): each water-water pair once, its contribution added to both rows.
+#
+# ``neighbours.half_list`` keeps, in row i, the wall neighbours and the water neighbours j > i;
+# a pair's terms for row j are the ones of row i with m_i, V_i for m_j, V_j (eq. 6's and the
+# moments' products are even in x_ij) or with the opposite sign (the momentum pair force of
+# eq. 7 is antisymmetric in every correction mode but the particle-wise one). No atomics: the
+# rows are split into ``HALF_CHUNKS`` contiguous chunks (``neighbours.half_chunks``); each chunk
+# is one prange iteration that owns its rows and writes contributions to rows beyond them into
+# its own spill rows, which the ``*_finish`` passes add in chunk order. Every sum is therefore
+# taken in an order fixed by the list and the chunking, whatever the number of threads (the
+# numbers are the same on 1 and on 2 threads), but it is not the order of the gather passes
+# above: results differ from them by round-off (tests/test_water_passes.py).
+
+HALF_CHUNKS = 8   # chunks of the half-list passes: enough to balance 2-8 threads, few spills
+ACC_CONT = 16     # accumulator columns of the continuity pass: A (6), C (9), walls' tangential term
+
+
+@njit(parallel=True, cache=True, fastmath=True)   # fastmath as continuity_and_velocity_gradient
+def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box, periodic, layer, is_wall,
+                    use_correction, tb, own, soff, slen, acc, pair_j, pair_f, pair_n):
+    """The sums of ``continuity_pairs`` over the half list, into ``acc`` (``continuity_finish``
+    turns them into L_i and drho_i).
+
+    acc[i] = (A_xx, A_xy, A_xz, A_yy, A_yz, A_zz, C_xx, C_xy, ..., C_zz, t) of water row i: the
+    moments A_i = -sum_j V_j F x_ij (x) x_ij, the continuity sum C_i = sum_j m_j (v_j - v_i) (x)
+    F x_ij (walls: split along the wall normal, as in ``continuity_and_velocity_gradient``) and t
+    the walls' tangential term. A water pair adds -V_i F x_ij (x) x_ij and m_i (v_j - v_i) (x)
+    F x_ij to row j. The pairs inside the support (j, F) are kept in the half list's slots for
+    ``momentum_half``: pair_j[hstart[i]:hstart[i] + pair_n[i]].
+    """
+    n, dim = x.shape
+    ad = kernel_factor(h, dim)
+    inv_tangential = 1.0 / (dim - 1)
+    r2skip = (2.0 * h) * (2.0 * h) * (1.0 + 1e-9)
+    nchunk = tb.shape[0] - 1
+    for ch in prange(nchunk):
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            for k in range(ACC_CONT):
+                acc[i, k] = 0.0
+        end = own[ch + 1]
+        shift = n + soff[ch] - end           # row of a spilled j: j + shift
+        for r in range(slen[ch]):
+            if kind[end + r] == layer:
+                for k in range(ACC_CONT):
+                    acc[end + r + shift, k] = 0.0
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            axx = axy = axz = ayy = ayz = azz = 0.0
+            cxx = cxy = cxz = cyx = cyy = cyz = czx = czy = czz = 0.0
+            tt = 0.0
+            vix, viy, viz = load3(v, i, dim)
+            mi = m[i]
+            voli = vol[i]
+            w = hstart[i]
+            for q in range(hstart[i], hstart[i + 1]):
+                j = hindex[q]
+                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+                if r2 > r2skip:
+                    continue
+                f = grad_factor(np.sqrt(r2), h, ad)
+                if f == 0.0:
+                    continue
+                pair_j[w] = j
+                pair_f[w] = f
+                w += 1
+                mj = m[j]
+                volj = vol[j]
+                wx, wy, wz = f * dx, f * dy, f * dz     # grad_i W_ij
+                vjx, vjy, vjz = load3(v, j, dim)
+                ux, uy, uz = vjx - vix, vjy - viy, vjz - viz
+                # F x_ij (x) x_ij, even in x_ij: the same for row j
+                gxx = wx * dx
+                gxy = wx * dy
+                gxz = wx * dz
+                gyy = wy * dy
+                gyz = wy * dz
+                gzz = wz * dz
+                axx -= volj * gxx
+                axy -= volj * gxy
+                axz -= volj * gxz
+                ayy -= volj * gyy
+                ayz -= volj * gyz
+                azz -= volj * gzz
+                if kind[j] == layer:
+                    # (v_j - v_i) (x) F x_ij, even under i <-> j: row j gets it with m_i
+                    pxx = ux * wx
+                    pxy = ux * wy
+                    pxz = ux * wz
+                    pyx = uy * wx
+                    pyy = uy * wy
+                    pyz = uy * wz
+                    pzx = uz * wx
+                    pzy = uz * wy
+                    pzz = uz * wz
+                    cxx += mj * pxx
+                    cxy += mj * pxy
+                    cxz += mj * pxz
+                    cyx += mj * pyx
+                    cyy += mj * pyy
+                    cyz += mj * pyz
+                    czx += mj * pzx
+                    czy += mj * pzy
+                    czz += mj * pzz
+                    row = j + shift if j >= end else j
+                    acc[row, 0] -= voli * gxx
+                    acc[row, 1] -= voli * gxy
+                    acc[row, 2] -= voli * gxz
+                    acc[row, 3] -= voli * gyy
+                    acc[row, 4] -= voli * gyz
+                    acc[row, 5] -= voli * gzz
+                    acc[row, 6] += mi * pxx
+                    acc[row, 7] += mi * pxy
+                    acc[row, 8] += mi * pxz
+                    acc[row, 9] += mi * pyx
+                    acc[row, 10] += mi * pyy
+                    acc[row, 11] += mi * pyz
+                    acc[row, 12] += mi * pzx
+                    acc[row, 13] += mi * pzy
+                    acc[row, 14] += mi * pzz
+                    continue
+                if use_correction and is_wall[kind[j]]:
+                    nx, ny, nz = load3(normal, j, dim)
+                    un = ux * nx + uy * ny + uz * nz
+                    wn = wx * nx + wy * ny + wz * nz
+                    ut = mj * (ux * wx + uy * wy + uz * wz - un * wn) * inv_tangential
+                    cn = mj * un * wn - ut
+                    tt += ut
+                    cxx += cn * nx * nx
+                    cxy += cn * nx * ny
+                    cxz += cn * nx * nz
+                    cyx += cn * ny * nx
+                    cyy += cn * ny * ny
+                    cyz += cn * ny * nz
+                    czx += cn * nz * nx
+                    czy += cn * nz * ny
+                    czz += cn * nz * nz
+                    continue
+                cxx += mj * ux * wx
+                cxy += mj * ux * wy
+                cxz += mj * ux * wz
+                cyx += mj * uy * wx
+                cyy += mj * uy * wy
+                cyz += mj * uy * wz
+                czx += mj * uz * wx
+                czy += mj * uz * wy
+                czz += mj * uz * wz
+            pair_n[i] = w - hstart[i]
+            acc[i, 0] += axx
+            acc[i, 1] += axy
+            acc[i, 2] += axz
+            acc[i, 3] += ayy
+            acc[i, 4] += ayz
+            acc[i, 5] += azz
+            acc[i, 6] += cxx
+            acc[i, 7] += cxy
+            acc[i, 8] += cxz
+            acc[i, 9] += cyx
+            acc[i, 10] += cyy
+            acc[i, 11] += cyz
+            acc[i, 12] += czx
+            acc[i, 13] += czy
+            acc[i, 14] += czz
+            acc[i, 15] += tt
+
+
+@njit(cache=True, inline="always")
+def add_spills(acc, i, own, soff, slen, ncol):
+    """acc[i] += the spill rows of the chunks before i's that reach row i, in chunk order."""
+    n = own[own.shape[0] - 1]
+    for ch in range(slen.shape[0]):
+        r = i - own[ch + 1]
+        if 0 <= r < slen[ch]:
+            row = n + soff[ch] + r
+            for k in range(ncol):
+                acc[i, k] += acc[row, k]
+
+
+@njit(parallel=True, cache=True)
+def continuity_finish(targets, dim, own, soff, slen, acc, use_correction, eig_min, L, regular, drho):
+    """L_i (eq. 21, when on) and drho_i (eq. 6) from the sums of ``continuity_half``, as
+    ``continuity_pairs`` forms them."""
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        add_spills(acc, i, own, soff, slen, ACC_CONT)
+        if use_correction:
+            regular[i] = correction_from_moments(acc[i, 0], acc[i, 1], acc[i, 2], acc[i, 3], acc[i, 4], acc[i, 5],
+                                                 dim, eig_min, L, i)
+            s = L[i, 0, 0] + L[i, 1, 1]
+            if dim == 3:
+                s += L[i, 2, 2]
+            s *= acc[i, 15]
+            for a in range(dim):
+                for b in range(dim):
+                    s += acc[i, 6 + 3 * a + b] * L[i, a, b]
+            drho[i] = -s
+        else:
+            s = 0.0
+            for a in range(dim):
+                s += acc[i, 6 + 4 * a]
+            drho[i] = -s
+
+
+@njit(parallel=True, cache=True, fastmath=True)   # fastmath as water_momentum
+def momentum_half(x, v, v_ext, m, rho, pr, kind, targets, hstart, pair_j, pair_f, pair_n, h, box, periodic, layer,
+                  L, use_correction, c, alpha, beta, mu, tb, own, soff, slen, acc):
+    """dv of ``water_momentum`` (eq. 7) over the pairs ``continuity_half`` kept, into acc[:, :3]
+    (``momentum_finish`` writes dv).
+
+    The pair force F_ij = -F [(p_i/rho_i^2 + Pi_ij/2) G_i + (p_j/rho_j^2 + Pi_ij/2) G_j]
+    + 2 mu F r^2 / (rho_i rho_j (r^2 + eta^2)) (v~_i - v~_j), with G = x_ij (mode 0), L_i x_ij
+    and L_j x_ij (1, compatible), (L_i + L_j) x_ij / 2 for both (2), is odd in x_ij:
+    dv_i += m_j F_ij, dv_j -= m_i F_ij. ``use_correction`` 3 (particle-wise L_i) is not
+    antisymmetric and is not done here (``physics.water_rates`` keeps the gather passes for it).
+    """
+    n, dim = x.shape
+    eta2 = 0.01 * h * h
+    nchunk = tb.shape[0] - 1
+    for ch in prange(nchunk):
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            acc[i, 0] = 0.0
+            acc[i, 1] = 0.0
+            acc[i, 2] = 0.0
+        end = own[ch + 1]
+        shift = n + soff[ch] - end
+        for r in range(slen[ch]):
+            if kind[end + r] == layer:
+                acc[end + r + shift, 0] = 0.0
+                acc[end + r + shift, 1] = 0.0
+                acc[end + r + shift, 2] = 0.0
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            rhoi = rho[i]
+            pi_ = pr[i]
+            mi = m[i]
+            vix, viy, viz = load3(v, i, dim)
+            eix, eiy, eiz = load3(v_ext, i, dim)
+            ci = c[i]
+            for q in range(hstart[i], hstart[i] + pair_n[i]):
+                j = pair_j[q]
+                f = pair_f[q]
+                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+                rhoj = rho[j]
+                pj_ = pr[j]
+                vjx, vjy, vjz = load3(v, j, dim)
+                vr = (vix - vjx) * dx + (viy - vjy) * dy + (viz - vjz) * dz
+                # Monaghan's viscosity without a branch (see water_momentum_pairs)
+                mu_ij = h * min(vr, 0.0) / (r2 + eta2)
+                hav = 0.5 * (-alpha * 0.5 * (ci + c[j]) * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+                ki = -f * (pi_ + hav)
+                kj = -f * (pj_ + hav)
+                if use_correction == 1:        # compatible (Bonet & Lok 1999)
+                    lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                    ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
+                    fx = ki * lix + kj * ljx
+                    fy = ki * liy + kj * ljy
+                    fz = ki * liz + kj * ljz
+                elif use_correction == 2:      # pair-averaged (L_i + L_j)/2
+                    lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                    ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
+                    kk = 0.5 * (ki + kj)
+                    fx = kk * (lix + ljx)
+                    fy = kk * (liy + ljy)
+                    fz = kk * (liz + ljz)
+                else:
+                    fx = (ki + kj) * dx
+                    fy = (ki + kj) * dy
+                    fz = (ki + kj) * dz
+                if mu > 0.0:
+                    visc = 2.0 * mu * f * r2 / (rhoi * rhoj * (r2 + eta2))
+                    ejx, ejy, ejz = load3(v_ext, j, dim)
+                    fx += visc * (eix - ejx)
+                    fy += visc * (eiy - ejy)
+                    fz += visc * (eiz - ejz)
+                mj = m[j]
+                ax += mj * fx
+                ay += mj * fy
+                az += mj * fz
+                if kind[j] == layer:
+                    row = j + shift if j >= end else j
+                    acc[row, 0] -= mi * fx
+                    acc[row, 1] -= mi * fy
+                    acc[row, 2] -= mi * fz
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            acc[i, 2] += az
+
+
+@njit(parallel=True, cache=True)
+def momentum_finish(targets, own, soff, slen, acc, dv):
+    """dv_i of the water rows from the sums of ``momentum_half`` (its spills added in chunk order)."""
+    dim = dv.shape[1]
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        add_spills(acc, i, own, soff, slen, 3)
+        for a in range(dim):
+            dv[i, a] = acc[i, a]

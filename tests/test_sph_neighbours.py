@@ -76,3 +76,43 @@ def test_single_pass_build_equals_two_pass(capacity):
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
     assert a[2] == b[2] > 4
+
+
+def test_half_list_holds_each_pair_of_targets_once_and_its_chunks_cover_every_row():
+    """neighbours.half_list against the full list: every pair of two targets once (in the row of
+    the lower index), every other neighbour of a kept kind in the target's row, nothing else; and
+    half_chunks: contiguous chunks of the targets, the spill rows reaching every row a chunk adds to."""
+    from sph.neighbours import half_chunks, half_list
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 1, size=(900, 3))
+    kind = rng.choice(np.array([0, 1, 2], dtype=np.int8), size=900, p=[0.6, 0.1, 0.3])
+    lo, hi, radius = np.zeros(3), np.ones(3), 0.15
+    per = np.zeros(3, dtype=np.bool_)
+    cell, ncell = grid_for(lo, hi, radius, per)
+    start, index, _ = build_neighbour_list(x, lo, cell, ncell, radius, hi - lo, per, np.zeros(900, np.int8), -1)
+    seen = np.array([True, False, True])            # kinds 0 and 2 (water and wall) are summed over
+    targets = np.flatnonzero(kind == 0)
+    hstart, hindex = half_list(start, index, kind, targets, seen, np.int8(0))
+    assert hindex.dtype == np.int32
+    pairs = set()
+    for i in range(900):
+        row = hindex[hstart[i]:hstart[i + 1]].tolist()
+        if kind[i] != 0:
+            assert row == []
+            continue
+        full = index[start[i]:start[i + 1]].tolist()
+        assert row == [j for j in full if (kind[j] == 2) or (kind[j] == 0 and j > i)]   # list order kept
+        pairs |= {(i, j) for j in row if kind[j] == 0}
+    ww = {(i, j) for i in targets for j in index[start[i]:start[i + 1]] if kind[j] == 0}
+    assert pairs == {(i, j) for (i, j) in ww if i < j} and 2 * len(pairs) == len(ww)
+    for nchunk in (1, 3, 8):
+        tb, own, soff, slen = half_chunks(targets, hstart, hindex, kind, np.int8(0), nchunk)
+        assert tb[0] == 0 and tb[-1] == len(targets) and np.all(np.diff(tb) >= 0)
+        assert own[0] == 0 and own[-1] == 900 and np.all(np.diff(own) >= 0)
+        for c in range(nchunk):
+            rows = targets[tb[c]:tb[c + 1]]
+            assert np.all((rows >= own[c]) & (rows < own[c + 1]))
+            js = [j for i in rows for j in hindex[hstart[i]:hstart[i + 1]] if kind[j] == 0]
+            beyond = [j for j in js if j >= own[c + 1]]
+            assert all(j - own[c + 1] < slen[c] for j in beyond)
+        assert soff[-1] == slen.sum()

@@ -1,5 +1,6 @@
-"""The water passes of issue 15 (continuity keeps its pairs, momentum sums over them) give the
-same numbers bit for bit as the separate passes they replace.
+"""The water passes of issue 15 against the separate passes they replace: the gather passes
+(continuity keeps its pairs, momentum sums over them; ``physics.HALF_PAIRS = False``) bit for bit,
+the half-list passes (each water pair once, the default) to round-off.
 
 Reference: ``reference_water_rates`` below is the water evaluation as it was before issue 15,
 built from the single-pass kernels ``water.continuity_and_velocity_gradient`` and
@@ -58,10 +59,12 @@ reference_water_rates.fields = ()
 reference_water_rates.describe = lambda: {"type": "water"}
 
 
-def _run_pair(make, steps):
-    """Run the same case with the new and the reference water rates; return both simulations."""
-    old = numba.get_num_threads()
-    numba.set_num_threads(1)
+def _run_pair(make, steps, half=False, threads=1):
+    """Run the same case with the new and the reference water rates; return both simulations.
+    ``half``: the new rates on the half list (physics.HALF_PAIRS), else the gather passes."""
+    old, old_half = numba.get_num_threads(), physics.HALF_PAIRS
+    numba.set_num_threads(threads)
+    physics.HALF_PAIRS = half
     try:
         out = []
         for fn in (physics.water_rates, reference_water_rates):
@@ -72,6 +75,7 @@ def _run_pair(make, steps):
         return out
     finally:
         numba.set_num_threads(old)
+        physics.HALF_PAIRS = old_half
 
 
 def _assert_same(a, b):
@@ -97,6 +101,10 @@ def test_dam_break_3d_bit_for_bit(corr):
 
 
 def _channel(mode, mu):
+    return _run_pair(_channel_case(mode, mu), 40)
+
+
+def _channel_case(mode, mu):
     def make():
         dx = 1e-3 / 10
         P, width = poiseuille_particles(1e-3, dx, 12, 1000.0)
@@ -110,7 +118,7 @@ def _channel(mode, mu):
                         alpha=0.05, correction="both", momentum_correction=mode)
         return P, cfg
 
-    return _run_pair(make, 40)
+    return make
 
 
 @pytest.mark.parametrize("mode", ["compatible", "symmetric", "particle", "off"])
@@ -126,3 +134,85 @@ def test_periodic_channel_2d_viscous_to_round_off():
     np.testing.assert_allclose(new.ws.dv, ref.ws.dv, rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(new.particles.v, ref.particles.v, rtol=0, atol=1e-12 * np.abs(ref.particles.v).max())
     np.testing.assert_array_equal(new.particles.ids, ref.particles.ids)
+
+
+# --- The half list (physics.HALF_PAIRS, the default): each water-water pair once -------------
+#
+# Row i's sums take their terms in another order (its own half row, then the pairs of earlier
+# rows, then the chunks' spill rows), so each evaluation differs from the gather passes by
+# round-off, about 1e-16 of the largest term (checked per evaluation below at 1e-13), and a run
+# carries such a difference along like any last-bit perturbation of its state. Measured on the
+# benchmark set-up (L/dx = 21): a random 1-ulp perturbation of the initial water densities gives,
+# after 120 steps, max differences of x 2e-16, v 1.4e-13, rho 1.6e-15, p 3.5e-13 relative to the
+# field's largest value; the half list against the gather passes, same 120 steps: 1.4e-16,
+# 1.2e-13, 1.6e-15, 3.0e-13. So a change of the scheme (a missing or doubled pair, a wrong sign
+# or mass) would show orders of magnitude above 1e-12 relative, and round-off stays below it.
+HALF_RTOL = 1e-12
+
+
+def _assert_round_off(a, b, rtol=HALF_RTOL):
+    for name in ("x", "v", "rho"):
+        ref = getattr(b.particles, name)
+        np.testing.assert_allclose(getattr(a.particles, name), ref, rtol=0, atol=rtol * np.abs(ref).max(),
+                                   err_msg=name)
+    np.testing.assert_allclose(a.ws.p, b.ws.p, rtol=0, atol=rtol * np.abs(b.ws.p).max(), err_msg="p")
+    np.testing.assert_array_equal(a.particles.ids, b.particles.ids)
+    assert a.stats["fallbacks"] == b.stats["fallbacks"]
+    assert a.stats["rebuilds"] == b.stats["rebuilds"]
+
+
+def _dam(corr, resolution=6):
+    def make():
+        P, lo, hi, periodic, info = dam_break_particles(n2=2, resolution=resolution, length=0.3)
+        return P, make_config(info, lo, hi, periodic, corr, time_step(2, info["dx"], info["c0"]))
+    return make
+
+
+@pytest.mark.parametrize("corr", ["both", "none"])
+def test_dam_break_3d_half_list_to_round_off(corr):
+    new, ref = _run_pair(_dam(corr), 400, half=True)
+    assert new.stats["rebuilds"] >= 2 and np.abs(new.particles.v).max() > 0.2
+    assert not np.array_equal(new.particles.v, ref.particles.v)   # the half list is what ran
+    _assert_round_off(new, ref)
+
+
+def test_one_evaluation_half_list_against_gather():
+    """One force evaluation of a moving state (after 200 steps): dv, drho and L of the water rows
+    within 1e-13 of their largest value (round-off of a sum of ~80 terms is ~1e-16)."""
+    P, cfg = _dam("both", 8)()
+    sim = Simulation(P, cfg, log=lambda *_: None)
+    sim.run(200)
+    out = []
+    old = physics.HALF_PAIRS
+    try:
+        for half in (False, True):
+            physics.HALF_PAIRS = half
+            rho = sim.particles.rho.copy()
+            sim.evaluate_rates(sim.t)
+            sim.particles.rho[:] = rho                # the walls' extrapolated density, restored
+            out.append((sim.ws.dv.copy(), sim.ws.drho.copy(), sim.ws.L.copy()))
+    finally:
+        physics.HALF_PAIRS = old
+    w = sim.particles.kind == WATER
+    for k, name in enumerate(("dv", "drho", "L")):
+        a, b = out[1][k][w], out[0][k][w]
+        assert np.abs(b).max() > 0
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * np.abs(b).max(), err_msg=name)
+
+
+@pytest.mark.parametrize("mode", ["compatible", "symmetric", "off"])
+def test_periodic_channel_2d_half_list_to_round_off(mode):
+    """Minimum image, every antisymmetric momentum mode, viscous (the particle-wise mode gathers)."""
+    make = _channel_case(mode, 1e-3)
+    new, ref = _run_pair(make, 40, half=True)
+    _assert_round_off(new, ref)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_half_list_same_numbers_on_one_and_two_threads():
+    """The chunks fix the order of every sum: 1 and 2 threads give the same bits."""
+    runs = []
+    for threads in (1, 2):
+        new, _ = _run_pair(_dam("both"), 100, half=True, threads=threads)
+        runs.append(new)
+    _assert_same(runs[0], runs[1])

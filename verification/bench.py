@@ -123,7 +123,9 @@ PASSES = (("pressure", eos, "pressure_from_density"), ("pressure", eos, "pressur
           ("walls", boundary, "extrapolate_wall_water"),
           ("continuity", water, "continuity_and_velocity_gradient"), ("momentum", water, "water_momentum"),
           ("ratios", water, "per_particle_ratios"), ("continuity", water, "continuity_pairs"),
-          ("momentum", water, "water_momentum_pairs"),
+          ("momentum", water, "water_momentum_pairs"), ("continuity", water, "continuity_half"),
+          ("continuity", water, "continuity_finish"), ("momentum", water, "momentum_half"),
+          ("momentum", water, "momentum_finish"), ("half_list", physics, "half_pairs"),
           ("body_force", physics, "add_body_force"), ("density_filter", physics, "shepard_density_filter"),
           ("integrator", integrator, "save_state"), ("integrator", integrator, "advance"))
 

@@ -16,8 +16,10 @@ so the same file runs against an older checkout:
     for r in 1 2 3; do for t in /tmp/base .; do
         (cd $t && NUMBA_NUM_THREADS=1 python -m verification.bench_ab dike_dry_both 200); done; done
 
-Prints one line: the checkout, threads, particles, minimum and median ms per step, and particle
-steps per second at the median (all particles that the step moves: water, soil). Compare medians
+Prints one line: the checkout, threads, particles, minimum and median ms per step, particle
+steps per second at the median (all particles that the step moves: water, soil), and the median
+CPU time per step (``time.process_time``: all threads; on one thread the time the step computed,
+without the waits for a core that other processes on this shared VM cause). Compare medians
 of interleaved rounds, not single runs: this VM's second core comes and goes.
 
 Bit-identity of two versions (issue 15: an optimisation must not change the numbers):
@@ -42,14 +44,21 @@ class _Timed(Exception):
     """Raised by the settle stand-in to leave run_sph_dike once the steps are timed."""
 
 
+CPU = {}   # CPU seconds (all threads of the process) per timed step of the last workload
+
+
 def _time_steps(sim, steps):
     for _ in range(3):
         sim.step()
     ts = np.empty(steps)
+    cpu = np.empty(steps)
     for k in range(steps):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sim.step()
         ts[k] = time.perf_counter() - t0
+        cpu[k] = time.process_time() - c0
+    CPU["ts"] = cpu
     return ts
 
 
@@ -138,7 +147,8 @@ def main(argv=None):
     import sph
     med = float(np.median(ts))
     print(f"{work} {sph.__file__.rsplit('/', 2)[0]} threads={numba.get_num_threads()} particles={n} "
-          f"min_ms={ts.min() * 1e3:.2f} median_ms={med * 1e3:.2f} particle_steps_per_s={n / med:.0f}", flush=True)
+          f"min_ms={ts.min() * 1e3:.2f} median_ms={med * 1e3:.2f} particle_steps_per_s={n / med:.0f} "
+          f"cpu_median_ms={np.median(CPU['ts']) * 1e3:.2f}", flush=True)
 
 
 if __name__ == "__main__":
