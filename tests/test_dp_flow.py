@@ -113,10 +113,13 @@ def test_flowing_layer_carries_the_cone_friction(phi, theta, correction):
     assert abs(r.interior_sxx_syy) < 0.15, r
 
 
-@pytest.mark.parametrize("resolution", [10, 2])
+@pytest.mark.parametrize("resolution", [10, 2, pytest.param(1, marks=pytest.mark.xfail(
+    strict=True, reason="a one-row layer mobilises 0.26 (-21%): the rough wall copies the shear stress "
+                        "while its normal stress grows into the wall (docs/sph_plasticity.md)"))])
 def test_layer_sliding_on_the_rough_floor_decelerates_at_the_cone_friction(resolution):
     """Vertical gravity, horizontal floor (the column collapse's floor): a layer H = 0.1 m (H/10)
-    or two particle rows thick, started at 0.5 m/s, decelerates at g 3 alpha_phi."""
+    or two particle rows thick, started at 0.5 m/s, decelerates at g 3 alpha_phi. A single row
+    (the collapse deposit's tail) does not: known wall defect, strict xfail."""
     r = _run(0.0, resolution=resolution, H=0.01 * resolution, v0=0.5, t_end=0.12, fit_from=0.02)
     mu = r.flow_friction
     assert r.accel_exact == pytest.approx(-9.81 * mu)
@@ -124,7 +127,7 @@ def test_layer_sliding_on_the_rough_floor_decelerates_at_the_cone_friction(resol
 
 
 @pytest.mark.parametrize("kw,name", [({"theta_deg": 70.0}, "theta_deg"), ({"theta_deg": 10.0, "init": "k1"}, "init"),
-                                     ({"theta_deg": 10.0, "resolution": 1}, "resolution"),
+                                     ({"theta_deg": 10.0, "resolution": 0}, "resolution"),
                                      ({"theta_deg": 10.0, "v0": -1.0}, "v0"),
                                      ({"theta_deg": 10.0, "fit_from": 0.5, "t_end": 0.3}, "fit_from")])
 def test_bad_input_is_refused_by_name(kw, name):

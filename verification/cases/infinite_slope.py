@@ -112,8 +112,8 @@ def run_infinite_slope(theta_deg, phi=19.8, psi=0.0, resolution=10, H=0.1, width
         raise ValueError(f"parameter 'theta_deg' must be a number in [0, 60) degrees (got {theta_deg!r})")
     if init not in ("isotropic", "k0"):
         raise ValueError(f"parameter 'init' must be 'isotropic' or 'k0' (got {init!r})")
-    if not (isinstance(resolution, int) and resolution >= 2):
-        raise ValueError(f"parameter 'resolution' (H/dx) must be an integer >= 2 (got {resolution!r})")
+    if not (isinstance(resolution, int) and resolution >= 1):
+        raise ValueError(f"parameter 'resolution' (H/dx) must be an integer >= 1 (got {resolution!r})")
     if not (isinstance(v0, (int, float)) and math.isfinite(v0) and v0 >= 0.0):
         raise ValueError(f"parameter 'v0' must be a finite number >= 0 m/s (got {v0!r})")
     if not (0.0 <= fit_from < t_end):
@@ -158,7 +158,7 @@ def run_infinite_slope(theta_deg, phi=19.8, psi=0.0, resolution=10, H=0.1, width
         y = Q.x[k, 1]
         mid = (y > 0.2 * H) & (y < 0.8 * H)
         s = Q.stress[k][mid]
-        ratio_hist.append(float(np.sum(s[:, 2]) / max(float(np.sum(-s[:, 1])), 1e-300)))
+        ratio_hist.append(float(np.sum(s[:, 2]) / max(float(np.sum(-s[:, 1])), 1e-300)) if mid.any() else math.nan)
     ts = np.array(ts)
     vs = np.array(vs)
     use = ts >= fit_from - 1e-12
@@ -167,7 +167,8 @@ def run_infinite_slope(theta_deg, phi=19.8, psi=0.0, resolution=10, H=0.1, width
     k = Q.kind == SOIL
     y = Q.x[k, 1]
     mid = (y > 0.2 * H) & (y < 0.8 * H)
-    s = Q.stress[k][mid]
+    # the interior (0.2 H < y < 0.8 H; none in a layer of one or two rows: NaN measures)
+    s = Q.stress[k][mid] if mid.any() else np.full((1, 4), math.nan)
     i1 = s[:, 0] + s[:, 1] + s[:, 3]
     p = i1 / 3.0
     q = np.sqrt(0.5 * ((s[:, 0] - p) ** 2 + (s[:, 1] - p) ** 2 + (s[:, 3] - p) ** 2) + s[:, 2] ** 2)
