@@ -12,10 +12,13 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e '.[test]'
 	touch $(STAMP)
 
-# Test cases are small (a few thousand particles): one numba thread avoids the parallel
-# start-up cost that dominates there and keeps the run time stable on a loaded machine.
+# Test cases are small (a few thousand particles): one numba thread per test process avoids
+# the parallel start-up cost that dominates there; the two cores go to two pytest-xdist workers
+# instead (TEST_WORKERS=1 for a serial run). --dist loadfile keeps a test file, and so its
+# module-scoped fixtures (one physics run shared by several tests), on one worker.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-1} $(PY) -m pytest -q tests
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-1} $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile tests
 
 # Options pass through ARGS, e.g. make verify ARGS="--quick" or ARGS="--case dike_dry".
 verify: $(STAMP)
