@@ -527,7 +527,8 @@ def run_all(quick: bool = False, out_dir=None, log=print, k: float = DEFAULT_K, 
             geometry: DikeGeometry | None = None, corrections=("none", "both"), ablation=False) -> list[dict]:
     """``dike_seepage``, uncorrected and corrected (``corrections``), against the FEM at the same k:
     dx = foundation depth / 3 over 2 t_s, rates and means over the last 0.75 t_s (quick: depth / 2
-    over 1 t_s, the last 0.4 t_s); ``dx`` another spacing. Figures to ``out_dir`` if given. ``ablation`` is accepted and unused
+    over 1 t_s, the last 0.4 t_s); ``dx`` another spacing; with the transient rows of the same runs against
+    ``fem_transient``. Figures to ``out_dir`` if given. ``ablation`` is accepted and unused
     (the runner's keyword; there is no ablation model)."""
     g0 = seepage_geometry(geometry)
     if quick:
@@ -542,11 +543,16 @@ def run_all(quick: bool = False, out_dir=None, log=print, k: float = DEFAULT_K, 
         rows += comparison_rows(r, ref) + run_rows(r, ref)
     tref = None
     if results[0].transient and results[0].transient["times"]:
-        # the FEM transient of the runs' common history (same start, levels, k, n, storage)
-        tref = fem_transient(results[0], ref)
-        rows += fem_transient_rows(tref, results[0].dx)
-        for r in results:
-            rows += transient_rows(r, tref)
+        # the FEM transient of the runs' common history (same start, levels, k, n, storage); a
+        # failed transient solve must not lose the steady rows (its checks then read "not run")
+        try:
+            tref = fem_transient(results[0], ref)
+            rows += fem_transient_rows(tref, results[0].dx)
+            for r in results:
+                rows += transient_rows(r, tref)
+        except Exception as e:
+            tref = None
+            log(f"[dike_seepage] FEM transient failed: {e!r}")
     if out_dir is not None:
         try:
             from ..figures_dike_seepage import make_dike_seepage_figures
