@@ -87,7 +87,7 @@ T_END_FRACTION = 2.0       # run length / t_s (make verify; docs/sph_seepage.md 
 WINDOW_FRACTION = 0.75     # measuring window (the run's last part) / t_s
 QUICK = dict(rows=2, t_end_fraction=1.0, window_fraction=0.4)
 # Transient: times / t_s of the compared lines (docs/sph_seepage.md, "Transient": the FEM line has
-# made 2/3 of its rise at 0.1 t_s, 9/10 at 0.25 and is within 1 mm of steady at 0.5), and the width
+# made 54% of its mean rise at 0.1 t_s, 86% at 0.25, 98% at 0.5, within 1 mm of steady), and the width
 # / t_s of the window centred on each time over which the SPH line is averaged (the line jitters by
 # the particles' motion; the symmetric mean is the line at the time to second order)
 TRANSIENT_FRACTIONS = (0.1, 0.25, 0.5)
