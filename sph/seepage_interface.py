@@ -9,15 +9,33 @@ within 2h of the soil; a free-water particle (rho_bar = rho_w) there would see i
 density jump to rho_w / n_s, a pressure of p0 (n_s^-7 - 1). For water that crosses the soil
 surface the porosity must be continuous along the path. ``interface_porosity`` samples
 
-    n_i = 1 - c_i (1 - n_bar_i),   c_i = clip(S_soil,i / (1 - S_wall,i), 0, 1),
+    n_i = 1 - c_i (1 - n_bar_i),   c_i = clip(S_soil,i / (S_face (1 - S_wall,i)), 0, 1),
 
 n_bar_i the Shepard average of the skeleton's porosity (eq. 20), S_k = sum_{j of kind k} V_j W_ij
-the kernel sum (eq. 1) of the skeleton (and porous walls) and of the impermeable walls. Inside
-the soil c = 1 (the walls complete a truncated skeleton support: the soil next to the base is
-not "half free water"), in free water c = 0 (also next to a wall), across the soil surface c
-goes smoothly from 0 to 1 over the kernel support: the porosity of the mixture's volume
-fractions. This is the sampler the seepage cases use in place of ``PoreWater.sample``
-(``InterfacePorosity``, same place in the rate-function list).
+the kernel sum (eq. 1) of the skeleton (and porous walls) and of the impermeable walls. c = 1
+inside the soil (also next to the base: the walls complete a truncated skeleton support), c = 0
+in free water (also next to a wall), smooth across the soil surface. Two forms (``support``):
+
+``"full"`` (S_face = 1, the default): the transition centred on the soil's surface line, over the
+    kernel support on either side: the mixture's volume fractions where free water stands
+    against the soil. At a soil surface with air (or dry soil) above it is wrong: the support is
+    truncated there too, c = 0.76 at the top row (h = 1.3 dx), so pore water under air samples
+    n = 0.54 there instead of n_s, and Biot's p_f grad n on that porosity step carries part of the
+    water's weight (the still dike: 14% below hydrostatic).
+``"surface"`` (S_face = ``face_kernel_sum``, 0.763 at h = 1.3 dx in 2D, the skeleton's kernel sum
+    at a particle of the top row of a plane face): c = 1, and n is the soil's own Shepard porosity,
+    wherever the water sits on or below the soil's top row, also under air, so the n-gradient and
+    p_f grad n vanish in a uniform soil up to its surface (the still dike: 8.6% below hydrostatic
+    corrected, 4.6% uncorrected; the rest is the corrected momentum at the free surface). The
+    transition then lies wholly outside the soil, half as wide and steeper: measured, it doubles
+    the rectangular dam's discharge deficit (sections -18..-22% against -9%, H1/10, corrected),
+    and the flowing dike stopped on the acoustic CFL uncorrected (1.7 s) and with the kernel-sum
+    continuity (0.27 s). So it is an option, not the default (docs/sph_seepage.md).
+
+Not kept: normalising c by the occupied part of the support (the soil's plus the free water's
+kernel sum) makes c = 1 under air too, but depends on the free water's arrangement: where a film
+of water leaves the soil (the dike's seepage face and landside toe) c jumped with each particle
+and the dike stopped on the acoustic CFL at t = 0.7 s.
 """
 from __future__ import annotations
 
@@ -33,9 +51,31 @@ IMPERMEABLE = kind_mask(WALL)
 
 
 # ----------------------------------------------------------------------------- transition
+POROSITY_SUPPORTS = ("surface", "full")
+
+
+def face_kernel_sum(h_over_dx: float, dim: int = 2) -> float:
+    """The skeleton's kernel sum sum_j V_j W(x_i - x_j) at a particle of the top row of a plane face
+    of a square (cubic) lattice of spacing dx filling the half-space below it (0.7632 at h = 1.3 dx,
+    2D): the value of S_soil at pore water sitting on the soil's surface sites."""
+    from .kernels import kernel
+    n = int(np.ceil(2.0 * h_over_dx)) + 1
+    a = np.arange(-n, n + 1, dtype=float)
+    if dim == 2:
+        X, Y = np.meshgrid(a, np.arange(-n, 1, dtype=float))
+        r = np.hypot(X, Y)
+    else:
+        X, Y, Z = np.meshgrid(a, a, np.arange(-n, 1, dtype=float))
+        r = np.sqrt(X * X + Y * Y + Z * Z)
+    return float(np.sum(kernel(r, h_over_dx, dim)))
+
+
 @njit(parallel=True, cache=True, fastmath=True)
-def interface_porosity(x, m, rho, porosity, kind, targets, start, index, h, box, periodic, skeleton, walls):
-    """porosity[i] of the ``targets`` (water rows) = 1 - c_i (1 - n_bar_i) (module docstring)."""
+def interface_porosity(x, m, rho, porosity, kind, targets, start, index, h, box, periodic, skeleton, walls,
+                       face_sum):
+    """porosity[i] of the ``targets`` (water rows) = 1 - c_i (1 - n_bar_i),
+    c_i = clip(S_soil,i / (face_sum (1 - S_wall,i)), 0, 1) (module docstring; ``face_sum`` =
+    ``face_kernel_sum``: the soil's own porosity up to its top row; 1: the former, centred form)."""
     dim = x.shape[1]
     ad = kernel_factor(h, dim)
     for t in prange(targets.shape[0]):
@@ -56,7 +96,7 @@ def interface_porosity(x, m, rho, porosity, kind, targets, start, index, h, box,
             else:
                 s_wall += w
         if s_soil > 0.0:
-            c = s_soil / max(1.0 - s_wall, 1e-3)
+            c = s_soil / (face_sum * max(1.0 - s_wall, 1e-3))
             c = min(max(c, 0.0), 1.0)
             porosity[i] = 1.0 - c * (1.0 - num / s_soil)
         else:
@@ -92,7 +132,9 @@ def wall_partial_density(x, m, rho, rho0, porosity, kind, targets, start, index,
 class InterfacePorosity:
     """Rate function (first in the list, before the water's EOS): ``interface_porosity`` onto
     the water rows, then the partial density of the walls the water sees (``wall_partial_density``).
-    Replaces ``PoreWater.sample`` in a run with free water entering soil.
+    Replaces ``PoreWater.sample`` in a run with free water entering soil. ``support``: ``"full"``
+    (the transition centred on the soil's surface line, the default) or ``"surface"`` (c = 1 from
+    the soil's top row inwards; module docstring: measured, not the default).
 
     Why the walls: the wall model (boundary.py) gives a wall particle the water's partial pressure
     and the density tait^-1(p; rho0_wall), and the water's momentum weighs a wall neighbour's
@@ -103,14 +145,32 @@ class InterfacePorosity:
 
     fields = ()
 
+    def __init__(self, support: str = "full"):
+        if support not in POROSITY_SUPPORTS:
+            raise ValueError(f"parameter 'porosity_support' must be one of {', '.join(POROSITY_SUPPORTS)} "
+                             f"(got {support!r})")
+        self.support = support
+        self._face = {}
+
+    def face_sum(self, cfg) -> float:
+        if self.support == "full":
+            return 1.0
+        key = (cfg.h / cfg.dx, cfg.dim)
+        if key not in self._face:
+            self._face[key] = face_kernel_sum(*key)
+        return self._face[key]
+
     def __call__(self, P, cfg, nl, ws, g, damping, stats):
         interface_porosity(P.x, P.m, P.rho, P.porosity, P.kind, nl.members(WATER), nl.start, nl.index, cfg.h,
-                           nl.box, nl.periodic, SKELETON, IMPERMEABLE)
+                           nl.box, nl.periodic, SKELETON, IMPERMEABLE, self.face_sum(cfg))
         wall_partial_density(P.x, P.m, P.rho, P.rho0, P.porosity, P.kind, nl.members(WALL), nl.start, nl.index,
                              cfg.h, nl.box, nl.periodic, WATER, cfg.rho_water)
 
     def describe(self):
-        return {"type": "interface_porosity"}
+        d = {"type": "interface_porosity"}
+        if self.support != "full":
+            d["support"] = self.support
+        return d
 
 
 # ----------------------------------------------------------------------------- water continuity variants

@@ -110,16 +110,42 @@ def test_short_run_balances_the_water_mass():
     assert h["m_water_end"] == pytest.approx(h["m_water_start"] + added - removed - h["sink_mass"], rel=1e-12)
 
 
-@pytest.fixture(scope="module")
-def still_dike():
-    """River at the landside level = the original ground (no flow), dx = depth / 3, 0.15 s
-    (about 11 periods of the foundation's undrained vertical wave 4 D / c), corrected."""
+def _still_dike(correction, porosity_support=None):
+    """River at the landside level = the original ground (no flow), dx = depth / 3, 0.15 s (about
+    11 periods of the foundation's undrained vertical wave 4 D / c); the case's model, or with the
+    sampler's ``porosity_support`` set."""
     from verification.cases.seepage_fem import dike_reference
     g = seepage_geometry(river_fraction=0.0)
     dx = g.foundation_depth / 3
-    r = ds.run_dike(dx=dx, river_fraction=0.0, t_end=0.15, window_fraction=0.5, **QUIET)
+    opts = None if porosity_support is None else dict(ds.MODEL_OPTIONS, porosity_support=porosity_support)
+    r = ds.run_dike(dx=dx, correction=correction, river_fraction=0.0, t_end=0.15, window_fraction=0.5,
+                    model_options=opts, **QUIET)
     ref = dike_reference(g, k=r.k, element_size=0.03, river_fraction=None)
     return g, dx, r, ref
+
+
+@pytest.fixture(scope="module")
+def still_dike():
+    return _still_dike("both")
+
+
+@pytest.fixture(scope="module")
+def still_dike_surface():
+    return _still_dike("both", "surface")
+
+
+@pytest.fixture(scope="module")
+def still_dike_surface_uncorrected():
+    return _still_dike("none", "surface")
+
+
+def _p_error(still):
+    g, dx, r, ref = still
+    s = r.snapshot
+    sel = s["in_soil"]
+    p_fem = ref.pore_pressure_at(s["x"][sel].T, clip=True)
+    ok = np.isfinite(p_fem)
+    return float(np.sqrt(np.sum((s["p_f"][sel][ok] - p_fem[ok]) ** 2) / np.sum(p_fem[ok] ** 2)))
 
 
 def test_hydrostatic_limit_nothing_flows(still_dike):
@@ -138,24 +164,51 @@ def test_hydrostatic_limit_nothing_flows(still_dike):
     assert np.all(np.abs(top[:, 1] - g.foundation_depth) < dx)
 
 
+def test_hydrostatic_limit_pore_water_sees_the_soils_porosity(still_dike_surface, still_dike):
+    """With the sampler's ``porosity_support="surface"`` the pore water of the still foundation, the
+    top row under air and the rows under the dry dike body included, samples the soil's porosity:
+    0.4 within the skeleton's own change over the run ((1 - n) eps_v, below 1e-3 here) away from the
+    end walls, within 5e-3 in the corners where an end wall meets the surface (c short of 1 by the
+    wall's share of the air, 2e-3 on a lattice: tests/test_seepage_sph.py). Truth: the uniform
+    soil's porosity. The case's sampler (``"full"``, centred on the surface line) gives 0.54 in the
+    top row under air (0.46 on average over the top row), which the same check sees."""
+    g, dx = still_dike_surface[0], still_dike_surface[1]
+    for still, ok in ((still_dike_surface, True), (still_dike, False)):
+        s = still[2].snapshot
+        sel = s["in_soil"]
+        x, n = s["x"][sel, 0], s["porosity"][sel]
+        mid = (x > 2.6 * dx) & (x < g.foundation_width - 2.6 * dx)
+        if ok:
+            assert np.max(np.abs(n[mid] - 0.4)) < 1e-3, n[mid].max()
+            assert np.max(np.abs(n - 0.4)) < 5e-3, n.max()
+        else:
+            top = s["x"][sel, 1] > g.foundation_depth - dx
+            assert n[top & mid].max() > 0.5, n[top & mid].max()         # 0.54 under air (0.4 under the body)
+
+
+def test_hydrostatic_limit_uncorrected_with_the_soils_porosity_is_hydrostatic(still_dike_surface_uncorrected):
+    """Uncorrected, with the soil's porosity sampled (``porosity_support="surface"``): the SPH pore
+    water p_f at the last step against the FEM's hydrostatic field within 5% (relative L2, the
+    acceptance for p of issue 12; measured 4.6%, the top row's free-surface error of the 3-row
+    foundation, +29 Pa against 147 Pa). With the case's sampler it is 10%."""
+    assert _p_error(still_dike_surface_uncorrected) < 0.05
+
+
 @pytest.mark.xfail(strict=True, reason=(
-    "measured defect, cause not separated (docs/sph_seepage.md, 'The dike'): in the 3-row foundation "
-    "the pore pressure is 14% (L2; uncorrected 10%) below hydrostatic, row means -50 / -85 / -42 Pa "
-    "against 736 / 441 / 147 Pa at t = 0.15 s and still at 0.4 s; the sampled porosity rises to 0.46 "
-    "(up to 0.55) in the top row at this soil surface with air above (InterfacePorosity's "
-    "c = S_soil / (1 - S_wall) < 1 on a truncated support), where Biot's p_f grad n then carries part "
-    "of the water's weight, and the middle row's deficit is the largest (a row mode, as in "
-    "docs/sph_pore_water.md)"))
+    "measured defect (docs/sph_seepage.md, 'The hydrostatic limit'), two parts: (1) the case's sampler "
+    "(porosity_support='full') gives the top row under air n = 0.54 instead of 0.4, and Biot's p_f grad n "
+    "carries part of the water's weight: 14% (L2) below hydrostatic; with the soil's porosity "
+    "(porosity_support='surface', not the case's default: it doubled the rectangular dam's discharge deficit and destabilised the flowing uncorrected dike) 8.6%, row "
+    "means -5 / -46 / -56 Pa against 736 / 441 / 147 Pa; (2) that rest is the corrected water momentum at "
+    "the free surface: at t = 0 with the exact hydrostatic field the water pass alone accelerates the top "
+    "row by +2.3 m/s^2 upward (the compatible form's p_i L_i sum m_j grad W_ij on a truncated support, "
+    "which in the continuum limit needs p = 0 at the top particles instead of dx/2 above them); "
+    "uncorrected with the soil's porosity 4.6%"))
 def test_hydrostatic_limit_gives_the_fem_hydrostatic_field(still_dike):
     """The SPH pore water p_f at the last step (water particles inside the soil) against the FEM's
     hydrostatic field within 5% (relative L2): the dike case's acceptance for p (issue 12), which the
     no-flow limit must meet with the discretisation's error alone."""
-    g, dx, r, ref = still_dike
-    s = r.snapshot
-    sel = s["in_soil"]
-    p_fem = ref.pore_pressure_at(s["x"][sel].T, clip=True)
-    ok = np.isfinite(p_fem)
-    err = np.sqrt(np.sum((s["p_f"][sel][ok] - p_fem[ok]) ** 2) / np.sum(p_fem[ok] ** 2))
+    err = _p_error(still_dike)
     assert err < 0.05, err
 
 

@@ -135,38 +135,96 @@ def test_target_mass_is_the_hydrostatic_column():
     assert r.target_mass() == pytest.approx(0.3 * np.trapezoid(rho, y), rel=1e-9)
 
 
-def test_interface_porosity_limits_and_continuity():
-    """Water on a line crossing a soil block's surface and running along the wall under it:
-    n = 1 far out (also next to the wall), = n_s inside (also next to the wall), monotone and
-    without a jump larger than half the contrast between neighbouring particles across the surface
-    (the Shepard sampler jumps by the whole 1 - n_s at 2h)."""
+def _transition(dx, n_s, free_water=True, dry_rows=0, support="surface"):
+    """A soil block [0, 0.2] x [0, 0.1] (plus ``dry_rows`` rows of dry soil on top; [-0.2, 0.2] wall
+    to wall without free water: no convex corner) in a box of walls,
+    pore water on its lattice sites below y = 0.1 (V = dx^2), free water on the s = sqrt(n_s) dx
+    lattice left of it (no closer than (dx + s)/2 to the soil: the dam's face), air above both; the
+    sampler settled at these positions. Returns the simulation and its InterfacePorosity."""
+    s = np.sqrt(n_s) * dx
+    soil = lattice((0.0 if free_water else -0.2, 0.0), (0.2, 0.1 + dry_rows * dx), dx)
+    pore = soil[soil[:, 1] < 0.1]
+    free = lattice((-0.2, 0.0), (0.0, 0.1), s) if free_water else np.zeros((0, 2))
+    if len(free):
+        d = np.min(np.abs(free[:, None, 0] - soil[None, :, 0]) + 0 * free[:, None, 1], axis=1)
+        free = free[d >= 0.5 * (dx + s) - 1e-12]
+    walls, normals = box_walls((-0.2, 0.0), (0.2, 0.2), dx, 3, open_top=True)
+    x = np.vstack([soil, pore, free, walls])
+    nw = len(pore) + len(free)
+    kind = np.r_[np.full(len(soil), SOIL), np.full(nw, WATER), np.full(len(walls), WALL)].astype(np.int8)
+    m_w = n_s * RHO * dx * dx
+    rho = np.r_[np.full(len(soil), 1600.0), np.full(len(pore), n_s * RHO), np.full(len(free), RHO),
+                np.full(len(walls), RHO)]
+    m = np.r_[np.full(len(soil), 1600.0 * dx * dx), np.full(nw, m_w), np.full(len(walls), RHO * dx * dx)]
+    P = Particles(x=x, v=np.zeros_like(x), rho=rho, m=m, kind=kind, rho0=rho.copy(),
+                  normal=np.vstack([np.zeros((len(soil) + nw, 2)), normals]),
+                  porosity=np.r_[np.full(len(soil), n_s), np.full(len(pore), n_s), np.ones(len(free)),
+                                 np.zeros(len(walls))])
+    cfg = SPHConfig(dim=2, dx=dx, dt=1e-5, domain_lo=(-0.25, -0.05), domain_hi=(0.25, 0.3))
+    sampler = InterfacePorosity(support)
+    sim = Simulation(P, cfg, rate_functions=[sampler, physics.water_rates], **QUIET)
+    sampler(sim.particles, cfg, sim.neighbour_list(), sim.ws, None, 0.0, sim.stats)
+    return sim, sampler
+
+
+@pytest.mark.parametrize("support, atol", [("full", 0.01), ("surface", 1e-9)])
+def test_interface_porosity_limits_and_continuity(support, atol):
+    """Free water against a soil block's face (the dam's set-up), pore water inside: n = 1 far out
+    (also next to the wall), = n_s inside (also next to the wall; ``"full"`` up to the lattice's
+    kernel-sum ripple, 1e-3, clipped at 1), monotone across the face along the base row and at
+    mid-height; the jump between neighbouring particles across the face no larger than twice the
+    whole contrast spread over one kernel support, 2 (1 - n_s) step / (2h) (a sampler that jumps at
+    2h, as PoreWater.sample does, jumps by the whole 1 - n_s)."""
     dx = 0.01
     n_s = 0.4
-    soil = lattice((0.0, 0.0), (0.2, 0.1), dx)
-    walls, normals = box_walls((-0.2, 0.0), (0.2, 0.2), dx, 3, open_top=True)
-    ys = (0.5 * dx, 0.05)                                 # next to the base, and mid-height
-    xs = np.arange(-0.15, 0.15, 0.002)
-    probes = np.array([(x, y) for y in ys for x in xs])
-    x = np.vstack([soil, probes, walls])
-    kind = np.r_[np.full(len(soil), SOIL), np.full(len(probes), WATER), np.full(len(walls), WALL)].astype(np.int8)
-    rho = np.r_[np.full(len(soil), 1600.0), np.full(len(probes), RHO), np.full(len(walls), RHO)]
-    P = Particles(x=x, v=np.zeros_like(x), rho=rho, m=rho * dx * dx, kind=kind, rho0=rho.copy(),
-                  normal=np.vstack([np.zeros((len(soil) + len(probes), 2)), normals]),
-                  porosity=np.r_[np.full(len(soil), n_s), np.ones(len(probes)), np.zeros(len(walls))])
-    cfg = SPHConfig(dim=2, dx=dx, dt=1e-5, domain_lo=(-0.25, -0.05), domain_hi=(0.25, 0.3))
-    sim = Simulation(P, cfg, rate_functions=[InterfacePorosity(), physics.water_rates], **QUIET)
-    InterfacePorosity()(sim.particles, cfg, sim.neighbour_list(), sim.ws, None, 0.0, sim.stats)
+    sim, _ = _transition(dx, n_s, support=support)
     P = sim.particles
     w = P.kind == WATER
-    for y in ys:
-        row = w & (np.abs(P.x[:, 1] - y) < 1e-12)
+    s = np.sqrt(n_s) * dx
+    for y0 in (0.5 * dx, 0.05):
+        row = w & (np.abs(P.x[:, 1] - y0) < 0.5 * s)
         order = np.argsort(P.x[row, 0])
         xr, nr = P.x[row, 0][order], P.porosity[row][order]
-        assert np.all(nr[xr < -2.6 * dx] == 1.0)                            # free water, also at the wall
+        assert np.all(nr[xr < -2.6 * dx - s] == 1.0)                        # free water, also at the wall
         inside = xr > 2.6 * dx
-        assert np.allclose(nr[inside], n_s, atol=0.01), nr[inside].max()    # soil, also next to the wall
-        assert np.all(np.diff(nr) <= 1e-3)    # monotone into the soil (up to the lattice ripple inside, 2e-4)
-        assert np.max(np.abs(np.diff(nr))) < 0.5 * (1 - n_s) * (0.002 / dx) * 2.6
+        assert np.allclose(nr[inside], n_s, atol=atol), nr[inside].max()    # soil, also next to the wall
+        assert np.all(np.diff(nr) <= 1e-3)                                  # monotone into the soil
+        step = np.diff(xr).max()
+        assert np.max(np.abs(np.diff(nr))) < 2 * (1 - n_s) * step / (2 * 1.3 * dx)
+
+
+def test_interface_porosity_is_the_soils_at_a_surface_with_air_above():
+    """Pore water filling a uniform soil block (n_s everywhere) up to its surface, air above it (no
+    free water), and under dry soil (the dike's foundation under its dry body): the water's porosity
+    is the soil's, n_s, in every row, the top row included, so Biot's p_f grad n on the water is zero
+    there (its difference form, exactly, for a uniform n). Truth: the mixture's porosity of a
+    uniform soil. The default, centred form (``support="full"``) rises to about 0.54 in the top row
+    (docs/sph_seepage.md), which the same check sees."""
+    from sph.pore_water import porosity_gradient_force
+    dx = 0.01
+    n_s = 0.4
+    for dry_rows in (0, 3):
+        sim, _ = _transition(dx, n_s, free_water=False, dry_rows=dry_rows)
+        P, ws = sim.particles, sim.ws
+        w = np.flatnonzero(P.kind == WATER)
+        # away from the side walls exactly n_s; in the corner where a wall meets the free surface
+        # c = S_soil / (S_face (1 - S_wall)) is short of 1 by the wall's share of the air (2e-3 in n)
+        mid = w[np.abs(P.x[w, 0]) < 0.2 - 2.6 * dx - 1e-9]
+        assert np.max(np.abs(P.porosity[mid] - n_s)) < 1e-12, (dry_rows, P.porosity[mid].max())
+        assert np.max(np.abs(P.porosity[w] - n_s)) < 5e-3, (dry_rows, P.porosity[w].max())
+        nl = sim.neighbour_list()
+        p = np.zeros(P.n)
+        p[w] = n_s * RHO * G * (0.1 - P.x[w, 1])               # the layer's partial stress n p_f
+        dv = np.zeros((P.n, 2))
+        L = np.broadcast_to(np.eye(2), (P.n, 2, 2)).copy()
+        porosity_gradient_force(P.x, P.m, P.rho, P.porosity, p, True, P.kind, w, nl.start, nl.index,
+                                sim.config.h, nl.box, nl.periodic, L, 1.0, dv)
+        inner = w[np.abs(P.x[w, 0]) < 0.2 - 2 * 2.6 * dx]      # no neighbour in the corners
+        assert np.max(np.abs(dv[inner])) < 1e-12 * G
+    sim, _ = _transition(dx, n_s, free_water=False, support="full")
+    P = sim.particles
+    top = (P.kind == WATER) & (P.x[:, 1] > 0.1 - dx)
+    assert P.porosity[top].mean() > n_s + 0.05                # the centred form's defect, seen
 
 
 def test_dam_comparison_against_the_fem_is_zero_for_the_fem_itself_and_sees_a_shift():

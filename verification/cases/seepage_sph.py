@@ -200,7 +200,9 @@ def initial_water_density(sim, head) -> None:
     (pressures of +-50 kPa against a hydrostatic 3 kPa; the dam blew up at t = 0.19 s)."""
     P, cfg = sim.particles, sim.config
     nl = sim.neighbour_list()
-    InterfacePorosity()(P, cfg, nl, sim.ws, None, 0.0, sim.stats)
+    # the run's own sampler (its porosity_support), so the initial density matches what it samples
+    sampler = next((f for f in sim.rate_functions if isinstance(f, InterfacePorosity)), InterfacePorosity())
+    sampler(P, cfg, nl, sim.ws, None, 0.0, sim.stats)
     w = np.flatnonzero(P.kind == WATER)
     g = abs(cfg.gravity[-1])
     depth = head(P.x[w, 0]) - P.x[w, 1]
@@ -252,17 +254,19 @@ def _level_from_mass(strip, mass):
 
 
 def seepage_model(rates: SoilRates, continuity="kernel_sum", wall_continuation=True, interaction=True,
-                  transition_drag=True) -> list:
+                  transition_drag=True, porosity_support="full") -> list:
     """Rate functions of a seepage run (module docstring, "Model"): the transition's porosity
     and wall densities, the water layer (its continuity in the form ``continuity``, one of
     ``seepage_interface.WATER_CONTINUITY``), the skeleton, the Biot pore water (with the walls'
     continued velocity in the water's continuity where ``wall_continuation``, default: unless the
     continuity is the kernel sum's rate; with the interaction force p_f grad n where
-    ``interaction``). docs/sph_seepage.md says which is used and why."""
+    ``interaction``; the transition's soil fraction centred on the soil's surface line,
+    ``porosity_support="full"``, or reaching 1 at the soil's top row, ``"surface"``:
+    ``seepage_interface.InterfacePorosity``). docs/sph_seepage.md says which is used and why."""
     wc = WaterContinuity(continuity)
     if wall_continuation is None:
         wall_continuation = continuity != "kernel_sum"
-    fns = [InterfacePorosity(), physics.water_rates]
+    fns = [InterfacePorosity(porosity_support), physics.water_rates]
     if continuity != "as_correction":
         fns.append(wc)
     fns.append(rates)
