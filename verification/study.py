@@ -17,8 +17,26 @@ variant, the spacing, element size and sections it runs, then a progress line ev
 
 Each variant runs the FEM reference and SPH (``--model``, default the case's
 ``[models] corrections``) for each case (``--case``; default the case file's ``[models] cases``
-when given, else ``dike_dry`` and, when a water field is varied, ``dike_groundwater``), one
-Dask task per run; a run whose SPH state did not settle is marked ``settled = False`` in the
+when given, else ``dike_dry`` when no water field and no ``k`` is varied; when one is, the water
+case, and ``dike_dry`` beside it only if a geometry field other than the water's is varied too,
+since the dry case ignores the water), one Dask task per run.
+
+Seepage (issue 12; ``verification.study_seepage``). A variant whose water is not a horizontal
+table (river above the landside water) runs the ``dike_seepage`` case (FEM steady seepage at the
+variant's levels + ``dike_seepage_sph.run_dike``) instead of ``dike_groundwater``; a level one
+runs ``dike_groundwater`` (``--case dike_seepage`` refuses it: no flow). ``k`` (m/s) is a study
+field of the seepage case (default 1 m/s, the case's; it does not enter the static cases, which
+run once for all k). Before any work a seepage variant that no engine can make steady is refused,
+with the reason, in the log and ``invalid_variants.csv``: overtopping (freeboard < dx), landside
+water below the ground, a river under two free-water rows, an inertia number above
+``--max-inertia`` (0.1), more SPH steps than ``--max-steps`` (100,000; the estimate from the case's
+own t_end and dt rule). SPH spacing: ``--dx`` or the case's own default (foundation depth / 3), not
+the static case file's; FEM element size ``--element-size`` or the case's 0.01 m. A seepage run
+that misses the steadiness gate (in/out rates within 2%, phreatic line still within 1 dx) is
+``settled = False``. Its rows are the ``dike_seepage`` comparison and run rows; figure
+``OUT/study_seepage.png``.
+
+Static cases, one Dask task per run; a run whose SPH state did not settle is marked ``settled = False`` in the
 table and drawn as a red cross in the figure (its numbers are not those of a static state); the comparison rows of ``verification.cases.dike.comparison_rows`` are gathered, the
 variant parameters added as columns, sorted, and written to ``OUT/study_metrics.csv`` with a
 summary figure ``OUT/study_syy_rel_l2.png`` (relative L2 of syy against FEM per section; also
@@ -48,9 +66,13 @@ import pandas as pd
 
 from .geometry import DikeGeometry, default_geometry
 from .results import REPORTS_DIR, atomic_write_text
+from .study_seepage import (MAX_INERTIA, MAX_STEPS, SeepageRefused, check_k, fem_seepage_task, is_sloped,
+                            plan_seepage, seepage_rows_task, sph_seepage_task)
 
-CASES = ("dike_dry", "dike_groundwater")
+CASES = ("dike_dry", "dike_groundwater", "dike_seepage")
+STATIC_CASES = ("dike_dry", "dike_groundwater")
 WATER_FIELDS = ("river_level", "landside_water_level", "phreatic_line")
+CASE_FIELDS = ("k",)       # seepage-case parameters a study varies (not DikeGeometry fields)
 TIMING_METRICS = ("wall_s", "fem_wall_s")
 ROW_COLUMNS = ["case", "model", "quantity", "section", "metric", "value", "unit"]
 
@@ -82,13 +104,15 @@ def build_variants(variants: dict, base: DikeGeometry | None = None, sections=No
 
     ``sections`` (a ``case_file.SectionsTable``) places the sections on every variant (named
     ones move with the geometry); without it, a base on its default sections gives each variant
-    its own default sections. Returns ``(valid, invalid)``: ``valid`` a list of
-    ``(params, geometry)``, ``invalid`` a list of ``(params, reason)``. Raises ``ValueError``
-    for an unknown field, a non-numeric value, or when no combination is valid.
+    its own default sections. ``k`` (``CASE_FIELDS``) is a seepage-case parameter, not a
+    geometry field: it stays in ``params`` and is checked here (finite, > 0). Returns
+    ``(valid, invalid)``: ``valid`` a list of ``(params, geometry)``, ``invalid`` a list of
+    ``(params, reason)``. Raises ``ValueError`` for an unknown field, a non-numeric value, a bad
+    ``k``, or when no combination is valid.
     """
     base = base or default_geometry()
     fields = {f.name for f in dataclasses.fields(DikeGeometry)}
-    allowed = sorted(fields - {"phreatic_line", "section_x"})
+    allowed = sorted((fields - {"phreatic_line", "section_x"}) | set(CASE_FIELDS))
     for name, vals in variants.items():
         if name not in allowed:
             raise ValueError(f"unknown study field {name!r}; allowed: {', '.join(allowed)}")
@@ -96,12 +120,17 @@ def build_variants(variants: dict, base: DikeGeometry | None = None, sections=No
             raise ValueError(f"study field {name!r}: no values given")
     names = list(variants)
     values = [[_value(n, v) for v in variants[n]] for n in names]
+    for n, vals in zip(names, values):
+        if n == "k":
+            for v in vals:
+                check_k(v)
     own_sections = np.allclose(base.section_x, base.default_sections())
     valid, invalid = [], []
     for combo in itertools.product(*values):
         params = dict(zip(names, combo))
+        gp = {k: v for k, v in params.items() if k not in CASE_FIELDS}
         try:
-            g = dataclasses.replace(base, **params, **({"section_x": None} if own_sections or sections else {}))
+            g = dataclasses.replace(base, **gp, **({"section_x": None} if own_sections or sections else {}))
             if sections is not None:
                 g = dataclasses.replace(g, section_x=sections.positions(g))
             valid.append((params, g))
@@ -114,14 +143,70 @@ def build_variants(variants: dict, base: DikeGeometry | None = None, sections=No
 
 
 def field_unit(name: str) -> str:
-    """Axis unit of a geometry field: slopes are horizontal:vertical, the rest lengths in m."""
-    return "[-] (horizontal:vertical)" if name.endswith("_slope") else "[m]"
+    """Axis unit of a study field: slopes are horizontal:vertical, k m/s, the rest lengths in m."""
+    return "[-] (horizontal:vertical)" if name.endswith("_slope") else "[m/s]" if name == "k" else "[m]"
 
 
 def _label(params) -> str:
+    params = {k: v for k, v in params.items() if not (k in CASE_FIELDS and v is None)}
     if not params:
         return "base case"
     return ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
+
+
+@dataclasses.dataclass
+class Run:
+    """One planned case of one variant: ``plan`` (a ``study_seepage.SeepagePlan``) for dike_seepage."""
+    params: dict
+    case: str
+    geometry: DikeGeometry
+    plan: object = None
+
+    @property
+    def label(self) -> str:
+        return _label(self.params)
+
+
+def default_cases(variants: dict) -> tuple:
+    """``dike_dry`` for a geometry study; the water case (routed per variant) when a water field or
+    ``k`` is varied, with ``dike_dry`` beside it only if another geometry field is varied too."""
+    water = set(variants) & (set(WATER_FIELDS) | set(CASE_FIELDS))
+    if not water:
+        return ("dike_dry",)
+    return (("dike_dry",) if set(variants) - water else ()) + ("dike_groundwater",)
+
+
+def plan_runs(valid, cases, variants=(), dx=None, max_steps=MAX_STEPS, max_inertia=MAX_INERTIA):
+    """Route every valid variant to its cases: ``dike_groundwater`` becomes ``dike_seepage`` where
+    the water is not a horizontal table; ``dike_seepage`` is admitted by
+    ``study_seepage.plan_seepage`` (at ``dx``, None: the case's default spacing, or the variant's
+    ``particle_spacing`` when that field is varied) or refused with its reason. The static cases
+    do not depend on ``k``: they run once per geometry (``k`` None in their params). Returns
+    ``(runs, refused)``; raises ``ValueError`` when ``k`` is varied and no variant is sloped."""
+    k_varied = "k" in variants
+    if k_varied and not any(is_sloped(g) for _, g in valid):
+        raise ValueError("study field 'k' only enters the dike_seepage case, and no variant's water is sloped "
+                         "(river_level above landside_water_level): vary river_level too")
+    from .cases.dike_seepage_sph import DEFAULT_K
+    runs, refused, seen = [], [], set()
+    for params, g in valid:
+        sloped = is_sloped(g)
+        for c in cases:
+            case = "dike_seepage" if c == "dike_groundwater" and sloped else c
+            if case == "dike_seepage":
+                sdx = g.particle_spacing if "particle_spacing" in variants else dx
+                try:
+                    plan = plan_seepage(g, params.get("k", DEFAULT_K), sdx, max_steps, max_inertia)
+                except SeepageRefused as e:
+                    refused.append((params, f"dike_seepage: {e}"))
+                    continue
+                runs.append(Run(dict(params), case, g, plan))
+                continue
+            p = {**params, "k": None} if k_varied else dict(params)
+            if (case, _label(p)) not in seen:
+                seen.add((case, _label(p)))
+                runs.append(Run(p, case, g))
+    return runs, refused
 
 
 # ----------------------------------------------------------------------------- tasks
@@ -205,15 +290,18 @@ def _base_case(case=None):
 
 def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
               models=None, base: DikeGeometry | None = None, n_workers=2, log=print,
-              figure=True, case=None, element_size=None, dashboard=False, progress_every=30.0) -> pd.DataFrame:
+              figure=True, case=None, element_size=None, dashboard=False, progress_every=30.0,
+              max_steps=MAX_STEPS, max_inertia=MAX_INERTIA) -> pd.DataFrame:
     """Run every valid variant x case x SPH model (plus FEM) on Dask; return the sorted table.
 
     ``case`` (a ``case_file.DikeCase``, default the shipped default case) is the base: its
     geometry (or ``base``, a DikeGeometry, instead), sections, material, SPH settling
     conductivity, corrections (unless ``models``), particle spacing (unless ``dx``) and FEM
     element size (unless ``element_size``). ``cases`` defaults to the case file's
-    ``[models] cases`` when it names them, else ``dike_dry`` (+ ``dike_groundwater`` when a
-    water field is varied).
+    ``[models] cases`` when it names them, else ``default_cases(variants)``. ``dike_groundwater``
+    runs as ``dike_seepage`` on a variant with sloped water (``plan_runs``; the seepage case's own
+    spacing and element size unless ``dx`` / ``element_size``; ``max_steps``, ``max_inertia``
+    its admission limits, module ``study_seepage``).
 
     The table has the variant columns (one per varied field, ``variant``, ``section_x``,
     ``dx``, ``element_size``, ``settled``) followed by the metrics columns (case, model,
@@ -223,8 +311,7 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
     from dask.distributed import wait
     dc = _base_case(case)
     if cases is None:
-        cases = dc.models.cases or (("dike_dry",) + (("dike_groundwater",) if set(variants) & set(WATER_FIELDS)
-                                                       else ()))
+        cases = dc.models.cases or default_cases(variants)
     models = tuple(models) if models else tuple(dc.models.corrections)
     bad = [c for c in cases if c not in CASES]
     if bad or not cases:
@@ -235,38 +322,64 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
     for name, v in (("dx", dx), ("element_size", element_size)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0):
             raise ValueError(f"study '{name}' must be a number > 0 in m (got {v!r})")
+    for name, v in (("max_steps", max_steps), ("max_inertia", max_inertia)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+            raise ValueError(f"study '{name}' must be a finite number > 0 (got {v!r})")
     geom = base if base is not None else dc.geometry
     valid, invalid = build_variants(variants, geom, sections=None if base is not None else dc.sections)
     for p, r in invalid:
         log(f"study: skipped invalid variant {_label(p)}: {r}")
-    if set(variants) & set(WATER_FIELDS) and "dike_groundwater" not in cases:
+    if set(variants) & set(WATER_FIELDS) and not set(cases) & {"dike_groundwater", "dike_seepage"}:
         log("study: note: a water field is varied but only the dry case runs (it ignores the water)")
+    runs, refused = plan_runs(valid, cases, variants, dx, max_steps, max_inertia)
+    for p, r in refused:
+        log(f"study: refused {_label(p)}: {r}")
+    if not runs:
+        raise ValueError("no variant can run: " + "; ".join(f"{_label(p)}: {r}" for p, r in refused))
     # a varied resolution field counts; else the flag, else the case file's resolution
     own_dx, own_h = "particle_spacing" in variants, "element_size" in variants
     dx0 = float(dx) if dx is not None else dc.resolution.particle_spacing
     h0 = float(element_size) if element_size is not None else dc.resolution.element_size
+    from .cases.dike_seepage_sph import FEM_ELEMENT_SIZE
+    h_seep = float(element_size) if element_size is not None else FEM_ELEMENT_SIZE
     t0 = time.perf_counter()
     rows, failed = [], []
     with _client(scheduler, n_workers, dashboard=dashboard, log=log) as client:
         futs, labels = {}, {}
-        for params, g in valid:
-            sdx = g.particle_spacing if own_dx else dx0
-            h = g.element_size if own_h else h0
-            log(f"study: {_label(params)}: SPH dx = {sdx:g} m, FEM element size {h:g} m, sections x = "
-                + ", ".join(f"{x:.4g}" for x in g.section_x) + " m; cases " + ", ".join(cases)
-                + "; models " + ", ".join(models))
-            for case_name in cases:
-                gw = case_name == "dike_groundwater"
-                fem = client.submit(fem_task, g, gw, h, dc.material, pure=False)
-                labels[fem.key] = f"{_label(params)} {case_name} fem"
+        for run in runs:
+            params, g, case_name, lab = run.params, run.geometry, run.case, run.label
+            h = g.element_size if own_h else (h_seep if case_name == "dike_seepage" else h0)
+            if case_name == "dike_seepage":
+                pl = run.plan
+                log(f"study: {lab}: dike_seepage, k = {pl.k:g} m/s, river at {100 * pl.river_fraction:.0f}% of the "
+                    f"dike height: SPH dx = {pl.dx:g} m, t_s = {pl.time_scale:.3g} s, t_end = {pl.t_end:.3g} s, "
+                    f"about {pl.steps:,} steps of {pl.dt:.3g} s, inertia number {pl.inertia:.3g}; FEM element size "
+                    f"{h:g} m; sections x = " + ", ".join(f"{x:.4g}" for x in g.section_x) + " m; models "
+                    + ", ".join(models))
+                fem = client.submit(fem_seepage_task, pl, h, pure=False)
+                labels[fem.key] = f"{lab} {case_name} fem"
                 for m in models:
-                    sph = client.submit(sph_task, g, gw, m, sdx, dc.material, dc.models.k_settle, pure=False)
-                    labels[sph.key] = f"{_label(params)} {case_name} {m}"
-                    rf = client.submit(rows_task, params, case_name, m, g, fem, sph, pure=False)
+                    sph = client.submit(sph_seepage_task, pl, m, pure=False)
+                    labels[sph.key] = f"{lab} {case_name} {m}"
+                    rf = client.submit(seepage_rows_task, params, lab, pl, fem, sph, pure=False)
                     futs[rf] = (params, case_name, m)
-                    labels[rf.key] = f"{_label(params)} {case_name} {m} (comparison rows)"
+                    labels[rf.key] = f"{lab} {case_name} {m} (comparison rows)"
+                continue
+            sdx = g.particle_spacing if own_dx else dx0
+            log(f"study: {lab}: {case_name}, SPH dx = {sdx:g} m, FEM element size {h:g} m, sections x = "
+                + ", ".join(f"{x:.4g}" for x in g.section_x) + " m; models " + ", ".join(models))
+            gw = case_name == "dike_groundwater"
+            fem = client.submit(fem_task, g, gw, h, dc.material, pure=False)
+            labels[fem.key] = f"{lab} {case_name} fem"
+            for m in models:
+                sph = client.submit(sph_task, g, gw, m, sdx, dc.material, dc.models.k_settle, pure=False)
+                labels[sph.key] = f"{lab} {case_name} {m}"
+                rf = client.submit(rows_task, params, case_name, m, g, fem, sph, pure=False)
+                futs[rf] = (params, case_name, m)
+                labels[rf.key] = f"{lab} {case_name} {m} (comparison rows)"
         n = len(futs)
-        log(f"study: {len(valid)} variant(s) x {len(cases)} case(s) x {len(models)} SPH model(s) = {n} runs")
+        log(f"study: {len(valid)} variant(s), {len(runs)} case run(s) ({len(refused)} refused) x {len(models)} "
+            f"SPH model(s) = {n} SPH runs")
         pending, done_n, seen, last = set(futs), 0, {}, time.perf_counter()
         while pending:
             try:
@@ -312,14 +425,19 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "study_metrics.csv", df.to_csv(index=False, float_format="%.10g"))
-        skipped = invalid + failed
+        skipped = invalid + refused + failed
         if skipped:
             atomic_write_text(out / "invalid_variants.csv", pd.DataFrame(
                 [{"variant": _label(p), "reason": r} for p, r in skipped]).to_csv(index=False))
         if figure:
-            summary_figure(df, names, out / "study_syy_rel_l2.png")
-            if "dike_groundwater" in cases:   # effective stress, dry case shown too (equal to total there)
-                summary_figure(df, names, out / "study_syy_eff_rel_l2.png", quantity="syy_eff")
+            static = df[df.case.isin(STATIC_CASES)]
+            if len(static):
+                summary_figure(static, names, out / "study_syy_rel_l2.png")
+                if "dike_groundwater" in set(static.case) and (static.quantity == "syy_eff").any():
+                    summary_figure(static, names, out / "study_syy_eff_rel_l2.png", quantity="syy_eff")
+            seep = df[df.case == "dike_seepage"]
+            if len(seep):
+                seepage_figure(seep, names, out / "study_seepage.png", refused=[_label(p) for p, _ in refused])
     log(f"study: {len(df)} rows, {len(failed)} failed run(s), {time.perf_counter() - t0:.0f} s")
     return df
 
@@ -368,6 +486,89 @@ def summary_figure(df: pd.DataFrame, names, path, quantity="syy"):
     return Path(path)
 
 
+SEEPAGE_PANELS = (("discharge_rel_err_vs_fem", "", "discharge vs FEM [%]", 100, (-5, 5)),
+                  ("phreatic_mean_dist_dx", "", "phreatic line mean / max distance [dx]", 1, (1, 2)),
+                  ("steady_rate_mismatch", "", "in/out rate mismatch [%]", 100, (2,)),
+                  ("rel_l2_vs_fem", "p", "p rel. L2 vs FEM [%] (sections 1-3)", 100, (5,)),
+                  ("rel_l2_vs_fem", "syy_eff", "effective syy' rel. L2 vs FEM [%]", 100, (3,)),
+                  ("rel_l2_vs_fem", "syy", "total syy rel. L2 vs FEM [%]", 100, (2,)))
+
+
+def seepage_table(df: pd.DataFrame) -> pd.DataFrame:
+    """One line per seepage variant and SPH model: the acceptance rows of issue 12, formatted."""
+    d = df[(df.case == "dike_seepage") & df.model.str.startswith("sph")]
+    out = []
+    for (v, m), g in d.groupby(["variant", "model"], sort=False):
+        val = {(r.metric, r.quantity, r.section): r.value for r in g.itertuples()}
+        row = {"variant": v, "model": m,
+               "discharge": f"{100 * val.get(('discharge_rel_err_vs_fem', '', ''), np.nan):+.1f}%",
+               "phreatic mean/max [dx]": f"{val.get(('phreatic_mean_dist_dx', '', ''), np.nan):.2f} / "
+                                         f"{val.get(('phreatic_max_dist_dx', '', ''), np.nan):.2f}",
+               "in/out": f"{100 * val.get(('steady_rate_mismatch', '', ''), np.nan):.1f}%"}
+        for q in ("p", "syy_eff", "syy"):
+            row[f"{q} s1/s2/s3"] = " / ".join(f"{100 * val.get(('rel_l2_vs_fem', q, str(s)), np.nan):.1f}"
+                                              for s in (1, 2, 3)) + "%"
+        row["steady"] = "yes" if g.settled.astype(bool).all() else "NO"
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def seepage_figure(df: pd.DataFrame, names, path, refused=()):
+    """The dike_seepage rows of a study against the variants: discharge, phreatic line, in/out
+    mismatch, and p, syy', syy per section (markers 1-3), one colour per SPH model; the
+    acceptance of issue 12 dotted; unsettled runs crossed in red; refused variants listed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    d = df[df.case == "dike_seepage"]
+    variants = d.drop_duplicates("variant")[list(names) + ["variant"]].sort_values(list(names))["variant"].tolist()
+    xs = {v: i for i, v in enumerate(variants)}
+    ticks = ["\n".join(p.split("=", 1)[-1] for p in v.split(", ")) for v in variants]   # values only; the fields in the x label
+    colors = {"sph_uncorrected": "tab:red", "sph_corrected": "tab:blue", "sph_shepard": "tab:green",
+              "sph_gradient": "tab:orange"}
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), squeeze=False)
+    crossed = False
+    for ax, (metric, q, title, scale, gates) in zip(axes.flat, SEEPAGE_PANELS):
+        sel = d[(d.metric == metric) & (d.quantity == q) & d.model.str.startswith("sph")]
+        series = [(None, sel[sel.section == ""])] if metric != "rel_l2_vs_fem" else \
+            [(s, sel[sel.section == str(s)]) for s in (1, 2, 3)]
+        if metric == "phreatic_mean_dist_dx":
+            series = [("mean", sel), ("max", d[(d.metric == "phreatic_max_dist_dx") & d.model.str.startswith("sph")])]
+        for tag, g0 in series:
+            for m, g in g0.groupby("model"):
+                g = g.assign(i=g.variant.map(xs)).sort_values("i")
+                mk = {None: "o", 1: "o", 2: "s", 3: "^", "mean": "o", "max": "v"}[tag]
+                lab = m.replace("sph_", "SPH ") + ("" if tag is None else f" {tag}" if isinstance(tag, str)
+                                                   else f" section {tag}")
+                ax.plot(g.i, scale * g.value, marker=mk, ls="-" if tag in (None, 1, "mean") else ":",
+                        color=colors.get(m, "k"), label=lab, ms=5)
+                bad = g[~g.settled.astype(bool)]
+                if len(bad):
+                    ax.plot(bad.i, scale * bad.value, "x", color="red", ms=10, mew=1.8,
+                            label=None if crossed else "not steady (gate missed)")
+                    crossed = True
+        for gv in gates:
+            ax.axhline(gv, color="0.4", lw=0.8, ls=":")
+        ax.set_title(title, fontsize=9)
+        ax.set_xticks(range(len(variants)), ticks, fontsize=7)
+        ax.set_xlim(-0.3, len(variants) - 0.7)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
+    dxs = ", ".join(f"{v:g}" for v in sorted(d.dx.unique()))
+    for ax in axes[-1]:
+        ax.set_xlabel(" / ".join(f"{n} {field_unit(n)}" for n in names), fontsize=8)
+    fig.suptitle("Seepage study (dike_seepage, tension positive, p compression positive): SPH against FEM, "
+                 f"dx = {dxs} m; dotted: issue 12 acceptance", fontsize=9)
+    fig.tight_layout(rect=(0, 0.05 if refused else 0, 1, 1))
+    if refused:
+        fig.text(0.01, 0.01, "refused (not run, reasons in invalid_variants.csv): " + "; ".join(refused),
+                 fontsize=7, wrap=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m verification study", description=__doc__.split("\n\n")[0],
                                  epilog="Without --vary the base case alone runs. docs/case_file.md describes the "
@@ -378,7 +579,13 @@ def main(argv=None):
                     help="geometry field and its values (repeatable; the cartesian product is run)")
     ap.add_argument("--case", action="append", choices=CASES,
                     help="case to run (repeatable; default: the case file's [models] cases if given, else "
-                         "dike_dry, plus dike_groundwater when a water field is varied)")
+                         "dike_dry, or the water case when a water field or k is varied; dike_groundwater runs "
+                         "as dike_seepage where the water is not a horizontal table)")
+    ap.add_argument("--max-steps", type=int, default=MAX_STEPS,
+                    help="refuse a seepage variant whose SPH run needs more steps (default %(default)d)")
+    ap.add_argument("--max-inertia", type=float, default=MAX_INERTIA,
+                    help="refuse a seepage variant whose inertia number k^2 dH / (2 g n^2 L^2) is larger "
+                         "(default %(default)g)")
     ap.add_argument("--model", action="append", choices=("none", "both", "shepard", "gradient"),
                     help="SPH correction (repeatable; default: the case file's [models] corrections)")
     ap.add_argument("--dx", type=float, default=None,
@@ -419,10 +626,18 @@ def main(argv=None):
         df = run_study(variants, cases=tuple(a.case) if a.case else None, dx=a.dx, element_size=a.element_size,
                        scheduler=a.scheduler, out_dir=a.out, models=tuple(a.model) if a.model else None,
                        base=base, case=case, n_workers=a.workers, dashboard=a.dashboard,
-                       progress_every=a.progress_every)
+                       progress_every=a.progress_every, max_steps=a.max_steps, max_inertia=a.max_inertia)
     except ValueError as e:
         print(f"study: error: {e}", file=sys.stderr)
         return 2
+    seep = df[df.case == "dike_seepage"]
+    if len(seep):
+        print("dike_seepage against FEM (tension positive, p compression positive):")
+        print(seepage_table(seep).to_string())
+    df = df[df.case.isin(STATIC_CASES)]
+    if not len(df):
+        print(f"written to {a.out}")
+        return 0
     t = df[(df.metric == "rel_l2_vs_fem") & (df.quantity == "syy")]
     tab = t.pivot_table(index=["variant", "case", "model"], columns="section", values="value")
     settled = t.groupby(["variant", "case", "model"]).settled.all()
