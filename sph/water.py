@@ -464,7 +464,24 @@ def water_momentum_pairs(x, v, v_ext, m, rho, pr, kind, targets, start, pair_j, 
 # above: results differ from them by round-off (tests/test_water_passes.py).
 
 HALF_CHUNKS = 8   # chunks of the half-list passes: enough to balance 2-8 threads, few spills
-ACC_CONT = 16     # accumulator columns of the continuity pass: A (6), C (9), walls' tangential term
+ACC_CONT = 13     # accumulator columns of the continuity pass: A (6), C's symmetric part (6), walls' t
+
+
+@njit(cache=True, inline="always")
+def pair_vector_xi(xix, xiy, xiz, x, j, bx, by, bz, px, py, pz, dim):
+    """``vec.pair_vector`` with x_i, the box and the periodic flags already in registers (the
+    same arithmetic): in the half-list passes the stores into the accumulators could alias x, so
+    LLVM would load them again for every pair."""
+    dx = xix - x[j, 0]
+    dy = xiy - x[j, 1]
+    dz = xiz - x[j, 2] if dim == 3 else 0.0
+    if px:
+        dx -= bx * np.floor(dx / bx + 0.5)
+    if py:
+        dy -= by * np.floor(dy / by + 0.5)
+    if dim == 3 and pz:
+        dz -= bz * np.floor(dz / bz + 0.5)
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 
 @njit(parallel=True, cache=True, fastmath=True)   # fastmath as continuity_and_velocity_gradient
@@ -473,11 +490,13 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
     """The sums of ``continuity_pairs`` over the half list, into ``acc`` (``continuity_finish``
     turns them into L_i and drho_i).
 
-    acc[i] = (A_xx, A_xy, A_xz, A_yy, A_yz, A_zz, C_xx, C_xy, ..., C_zz, t) of water row i: the
-    moments A_i = -sum_j V_j F x_ij (x) x_ij, the continuity sum C_i = sum_j m_j (v_j - v_i) (x)
-    F x_ij (walls: split along the wall normal, as in ``continuity_and_velocity_gradient``) and t
-    the walls' tangential term. A water pair adds -V_i F x_ij (x) x_ij and m_i (v_j - v_i) (x)
-    F x_ij to row j. The pairs inside the support (j, F) are kept in the half list's slots for
+    acc[i] = (A_xx, A_xy, A_xz, A_yy, A_yz, A_zz, C_xx, C_yy, C_zz, C_xy + C_yx, C_xz + C_zx,
+    C_yz + C_zy, t) of water row i: the moments A_i = -sum_j V_j F x_ij (x) x_ij, the continuity
+    sum C_i = sum_j m_j (v_j - v_i) (x) F x_ij (walls: split along the wall normal, as in
+    ``continuity_and_velocity_gradient``) and t the walls' tangential term. drho_i = -C_i : L_i
+    (+ t tr L_i) needs only C's symmetric part, L_i = A_i^-1 being symmetric (bit for bit:
+    ``correction_from_moments`` writes L_ab and L_ba from one expression). A water pair adds
+    -V_i F x_ij (x) x_ij and m_i (v_j - v_i) (x) F x_ij to row j. The pairs inside the support (j, F) are kept in the half list's slots for
     ``momentum_half``: pair_j[hstart[i]:hstart[i] + pair_n[i]].
     """
     n, dim = x.shape
@@ -485,6 +504,10 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
     inv_tangential = 1.0 / (dim - 1)
     r2skip = (2.0 * h) * (2.0 * h) * (1.0 + 1e-9)
     nchunk = tb.shape[0] - 1
+    bx, by = box[0], box[1]
+    bz = box[2] if dim == 3 else 0.0
+    px, py = periodic[0], periodic[1]
+    pz = periodic[2] if dim == 3 else False
     for ch in prange(nchunk):
         for t in range(tb[ch], tb[ch + 1]):
             i = targets[t]
@@ -499,15 +522,16 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
         for t in range(tb[ch], tb[ch + 1]):
             i = targets[t]
             axx = axy = axz = ayy = ayz = azz = 0.0
-            cxx = cxy = cxz = cyx = cyy = cyz = czx = czy = czz = 0.0
+            cxx = cyy = czz = cxy = cxz = cyz = 0.0      # C_aa and C_ab + C_ba
             tt = 0.0
             vix, viy, viz = load3(v, i, dim)
             mi = m[i]
             voli = vol[i]
+            xix, xiy, xiz = load3(x, i, dim)
             w = hstart[i]
             for q in range(hstart[i], hstart[i + 1]):
                 j = hindex[q]
-                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+                dx, dy, dz, r2 = pair_vector_xi(xix, xiy, xiz, x, j, bx, by, bz, px, py, pz, dim)
                 if r2 > r2skip:
                     continue
                 f = grad_factor(np.sqrt(r2), h, ad)
@@ -537,23 +561,17 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
                 if kind[j] == layer:
                     # (v_j - v_i) (x) F x_ij, even under i <-> j: row j gets it with m_i
                     pxx = ux * wx
-                    pxy = ux * wy
-                    pxz = ux * wz
-                    pyx = uy * wx
                     pyy = uy * wy
-                    pyz = uy * wz
-                    pzx = uz * wx
-                    pzy = uz * wy
                     pzz = uz * wz
+                    pxy = ux * wy + uy * wx
+                    pxz = ux * wz + uz * wx
+                    pyz = uy * wz + uz * wy
                     cxx += mj * pxx
+                    cyy += mj * pyy
+                    czz += mj * pzz
                     cxy += mj * pxy
                     cxz += mj * pxz
-                    cyx += mj * pyx
-                    cyy += mj * pyy
                     cyz += mj * pyz
-                    czx += mj * pzx
-                    czy += mj * pzy
-                    czz += mj * pzz
                     row = j + shift if j >= end else j
                     acc[row, 0] -= voli * gxx
                     acc[row, 1] -= voli * gxy
@@ -562,14 +580,11 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
                     acc[row, 4] -= voli * gyz
                     acc[row, 5] -= voli * gzz
                     acc[row, 6] += mi * pxx
-                    acc[row, 7] += mi * pxy
-                    acc[row, 8] += mi * pxz
-                    acc[row, 9] += mi * pyx
-                    acc[row, 10] += mi * pyy
+                    acc[row, 7] += mi * pyy
+                    acc[row, 8] += mi * pzz
+                    acc[row, 9] += mi * pxy
+                    acc[row, 10] += mi * pxz
                     acc[row, 11] += mi * pyz
-                    acc[row, 12] += mi * pzx
-                    acc[row, 13] += mi * pzy
-                    acc[row, 14] += mi * pzz
                     continue
                 if use_correction and is_wall[kind[j]]:
                     nx, ny, nz = load3(normal, j, dim)
@@ -579,24 +594,18 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
                     cn = mj * un * wn - ut
                     tt += ut
                     cxx += cn * nx * nx
-                    cxy += cn * nx * ny
-                    cxz += cn * nx * nz
-                    cyx += cn * ny * nx
                     cyy += cn * ny * ny
-                    cyz += cn * ny * nz
-                    czx += cn * nz * nx
-                    czy += cn * nz * ny
                     czz += cn * nz * nz
+                    cxy += 2.0 * cn * nx * ny
+                    cxz += 2.0 * cn * nx * nz
+                    cyz += 2.0 * cn * ny * nz
                     continue
                 cxx += mj * ux * wx
-                cxy += mj * ux * wy
-                cxz += mj * ux * wz
-                cyx += mj * uy * wx
                 cyy += mj * uy * wy
-                cyz += mj * uy * wz
-                czx += mj * uz * wx
-                czy += mj * uz * wy
                 czz += mj * uz * wz
+                cxy += mj * (ux * wy + uy * wx)
+                cxz += mj * (ux * wz + uz * wx)
+                cyz += mj * (uy * wz + uz * wy)
             pair_n[i] = w - hstart[i]
             acc[i, 0] += axx
             acc[i, 1] += axy
@@ -605,15 +614,12 @@ def continuity_half(x, v, m, vol, kind, normal, targets, hstart, hindex, h, box,
             acc[i, 4] += ayz
             acc[i, 5] += azz
             acc[i, 6] += cxx
-            acc[i, 7] += cxy
-            acc[i, 8] += cxz
-            acc[i, 9] += cyx
-            acc[i, 10] += cyy
+            acc[i, 7] += cyy
+            acc[i, 8] += czz
+            acc[i, 9] += cxy
+            acc[i, 10] += cxz
             acc[i, 11] += cyz
-            acc[i, 12] += czx
-            acc[i, 13] += czy
-            acc[i, 14] += czz
-            acc[i, 15] += tt
+            acc[i, 12] += tt
 
 
 @njit(cache=True, inline="always")
@@ -641,16 +647,13 @@ def continuity_finish(targets, dim, own, soff, slen, acc, use_correction, eig_mi
             s = L[i, 0, 0] + L[i, 1, 1]
             if dim == 3:
                 s += L[i, 2, 2]
-            s *= acc[i, 15]
-            for a in range(dim):
-                for b in range(dim):
-                    s += acc[i, 6 + 3 * a + b] * L[i, a, b]
+            s *= acc[i, 12]
+            s += acc[i, 6] * L[i, 0, 0] + acc[i, 7] * L[i, 1, 1] + acc[i, 9] * L[i, 0, 1]
+            if dim == 3:
+                s += acc[i, 8] * L[i, 2, 2] + acc[i, 10] * L[i, 0, 2] + acc[i, 11] * L[i, 1, 2]
             drho[i] = -s
         else:
-            s = 0.0
-            for a in range(dim):
-                s += acc[i, 6 + 4 * a]
-            drho[i] = -s
+            drho[i] = -(acc[i, 6] + acc[i, 7] + acc[i, 8])
 
 
 @njit(parallel=True, cache=True, fastmath=True)   # fastmath as water_momentum
@@ -668,6 +671,10 @@ def momentum_half(x, v, v_ext, m, rho, pr, kind, targets, hstart, pair_j, pair_f
     n, dim = x.shape
     eta2 = 0.01 * h * h
     nchunk = tb.shape[0] - 1
+    bx, by = box[0], box[1]
+    bz = box[2] if dim == 3 else 0.0
+    px, py = periodic[0], periodic[1]
+    pz = periodic[2] if dim == 3 else False
     for ch in prange(nchunk):
         for t in range(tb[ch], tb[ch + 1]):
             i = targets[t]
@@ -692,27 +699,49 @@ def momentum_half(x, v, v_ext, m, rho, pr, kind, targets, hstart, pair_j, pair_f
             vix, viy, viz = load3(v, i, dim)
             eix, eiy, eiz = load3(v_ext, i, dim)
             ci = c[i]
+            xix, xiy, xiz = load3(x, i, dim)
+            # L_i in registers: the stores into acc could alias L, so LLVM reloads it per pair
+            l00 = L[i, 0, 0]
+            l01 = L[i, 0, 1]
+            l10 = L[i, 1, 0]
+            l11 = L[i, 1, 1]
+            l02 = l12 = l20 = l21 = l22 = 0.0
+            if dim == 3:
+                l02 = L[i, 0, 2]
+                l12 = L[i, 1, 2]
+                l20 = L[i, 2, 0]
+                l21 = L[i, 2, 1]
+                l22 = L[i, 2, 2]
             for q in range(hstart[i], hstart[i] + pair_n[i]):
                 j = pair_j[q]
                 f = pair_f[q]
-                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, dim)
+                dx, dy, dz, r2 = pair_vector_xi(xix, xiy, xiz, x, j, bx, by, bz, px, py, pz, dim)
                 rhoj = rho[j]
                 pj_ = pr[j]
                 vjx, vjy, vjz = load3(v, j, dim)
                 vr = (vix - vjx) * dx + (viy - vjy) * dy + (viz - vjz) * dz
-                # Monaghan's viscosity without a branch (see water_momentum_pairs)
-                mu_ij = h * min(vr, 0.0) / (r2 + eta2)
-                hav = 0.5 * (-alpha * 0.5 * (ci + c[j]) * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+                # Monaghan's viscosity without a branch (see water_momentum_pairs); two divisions
+                # per pair, shared by Pi_ij and the viscous term
+                inv_r = 1.0 / (r2 + eta2)
+                rr = rhoi * rhoj
+                sr = rhoi + rhoj
+                inv_rr = 1.0 / (rr * sr)
+                mu_ij = h * min(vr, 0.0) * inv_r
+                hav = (-alpha * 0.5 * (ci + c[j]) * mu_ij + beta * mu_ij * mu_ij) * (rr * inv_rr)
                 ki = -f * (pi_ + hav)
                 kj = -f * (pj_ + hav)
                 if use_correction == 1:        # compatible (Bonet & Lok 1999)
-                    lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                    lix = l00 * dx + l01 * dy + l02 * dz
+                    liy = l10 * dx + l11 * dy + l12 * dz
+                    liz = l20 * dx + l21 * dy + l22 * dz
                     ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
                     fx = ki * lix + kj * ljx
                     fy = ki * liy + kj * ljy
                     fz = ki * liz + kj * ljz
                 elif use_correction == 2:      # pair-averaged (L_i + L_j)/2
-                    lix, liy, liz = matvec(L, i, dim, dx, dy, dz)
+                    lix = l00 * dx + l01 * dy + l02 * dz
+                    liy = l10 * dx + l11 * dy + l12 * dz
+                    liz = l20 * dx + l21 * dy + l22 * dz
                     ljx, ljy, ljz = matvec(L, j, dim, dx, dy, dz)
                     kk = 0.5 * (ki + kj)
                     fx = kk * (lix + ljx)
@@ -723,7 +752,7 @@ def momentum_half(x, v, v_ext, m, rho, pr, kind, targets, hstart, pair_j, pair_f
                     fy = (ki + kj) * dy
                     fz = (ki + kj) * dz
                 if mu > 0.0:
-                    visc = 2.0 * mu * f * r2 / (rhoi * rhoj * (r2 + eta2))
+                    visc = 2.0 * mu * f * r2 * inv_r * (sr * inv_rr)
                     ejx, ejy, ejz = load3(v_ext, j, dim)
                     fx += visc * (eix - ejx)
                     fy += visc * (eiy - ejy)
