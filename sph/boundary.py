@@ -150,6 +150,13 @@ def extrapolate_wall_water(x, v, rho, p, kind, normal, start, index, h, box, per
         else:
             pw = 0.0
             copy_velocity(v, i, dim, v_ext)
+            if model != PAPER:
+                # No water within 2h (most wall particles of a tank): p = 0 gives rho = rho0 (the
+                # inverse Tait law's pow of 1 is exactly 1) and c = c0, without the pow per particle.
+                p_wall_out[i] = 0.0
+                rho_out[i] = rho0_wall[i]
+                c_out[i] = c0
+                continue
         if model == PAPER:
             # own (fixed) state: pressure from the wall's own density, nothing extrapolated
             p_wall_out[i] = tait_pressure(rho[i], rho0_wall[i], p0)
