@@ -318,3 +318,21 @@ def test_water_partial_density_stays_its_kernel_sum(form, bound):
         assert drift < bound, drift
     else:
         assert drift > 1e-3, drift
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured defect of the free-water / soil transition under standing water (docs/sph_seepage.md, "
+    "'The hydrostatic limit and the porosity at a free surface'): over a 3-row soil layer (dx = 0.03 m, "
+    "0.3 s, the dike's river over its bed) the soil's time-mean p is 10.5% (L2) off hydrostatic with the "
+    "dike's model, rows -122 / +325 / +393 Pa (bottom to top) against 3155 / 2861 / 2567 Pa; 12.5% "
+    "uncorrected, 10.6% with the dam's model, 7.1% with porosity_support='surface'. The flowing dike has "
+    "the same excess under its river (+20..+55 mm of head) and loses the head at its riverside toe"))
+def test_standing_water_over_a_soil_layer_is_hydrostatic():
+    """No flow: free water standing over a soil layer, pore water filling it (run_standing_bed). Truth:
+    p = rho_w g (level - y) in the soil, the level the free water's top; within 5% (relative L2 over
+    the rows' time means, the acceptance for p of issue 12), as the hydrostatic limit of any seepage
+    case with a river must be."""
+    from verification.cases.seepage_sph import run_standing_bed
+    r = run_standing_bed(correction="both", model_options=dict(continuity="as_correction", transition_drag=False))
+    err = np.sqrt(np.sum((r["p"] - r["p_exact"]) ** 2) / np.sum(r["p_exact"] ** 2))
+    assert err < 0.05, err

@@ -402,6 +402,71 @@ def run_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=DA
     return res
 
 
+def run_standing_bed(dx=0.03, correction="both", depth=0.09, level=0.346, length=0.6, t_end=0.3, porosity=0.4,
+                     E=1e6, nu=0.25, rho_s=2644.0, model_options=None) -> dict:
+    """Standing water over a soil layer (a river bed at rest, no flow): soil [0, L] x [0, depth] with pore
+    water on its lattice sites, free water on the s = sqrt(n) dx lattice above it from (dx + s)/2 over
+    the soil's top row up to the last whole row below ``level`` (the dike's river over its bed), in a
+    box of walls; the seepage model of ``model_options`` (``seepage_model``'s keywords). Truth: p_f =
+    rho_w g (level' - y) everywhere, level' the top of the free water's last row. Returns the time-mean
+    pore pressure at the soil particles over the run's second half by soil row (away from the side
+    walls by 3 dx): ``{"y": rows, "p": means, "p_exact": ..., "level": level'}``."""
+    from .tank import box_walls
+    n = porosity
+    s = math.sqrt(n) * dx
+    sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=n, k=1.0, alpha=1.0)
+    c0 = 10 * math.sqrt(2 * G * level)
+    soil = lattice((0.0, 0.0), (length, depth), dx)
+    y0 = soil[:, 1].max() + 0.5 * (dx + s)
+    top = y0 - 0.5 * s + math.floor((level - y0 + 0.5 * s) / s) * s
+    free = lattice((0.0, y0 - 0.5 * s), (s * math.floor(length / s), top), s)   # >= (dx + s)/2 off the walls
+    lev = top
+    walls, normals = box_walls((0.0, 0.0), (length, level), dx, 3, open_top=True, top_extra=2 * dx)
+    m_w = n * RHO_W * dx * dx
+    rho_wall = np.where(walls[:, 1] < depth + 2 * dx, n * RHO_W, RHO_W)
+    x = np.vstack([soil, soil, free, walls])
+    nw = 2 * len(soil) + len(free)
+    kind = np.r_[np.full(len(soil), SOIL), np.full(len(soil) + len(free), WATER), np.full(len(walls), WALL)]
+    rho = np.r_[np.full(len(soil), sp.rho_bar), np.full(len(soil), n * RHO_W), np.full(len(free), RHO_W), rho_wall]
+    m = np.r_[np.full(len(soil), sp.rho_bar * dx * dx), np.full(len(soil) + len(free), m_w), rho_wall * dx * dx]
+    por = np.r_[np.full(2 * len(soil), n), np.ones(len(free)), np.zeros(len(walls))]
+    P = Particles(x=x, v=np.zeros_like(x), rho=rho, m=m, kind=kind.astype(np.int8), rho0=rho.copy(),
+                  normal=np.vstack([np.zeros((nw, 2)), normals]), porosity=por)
+    P.slip[P.kind == WALL] = slip_by_orientation(P.normal[P.kind == WALL])
+    syy = -(1 - n) * G * (sp.rho_s - RHO_W) * (depth - soil[:, 1])        # buoyant geostatic, tension positive
+    st = np.zeros((len(soil), 4))
+    st[:, 1], st[:, 0], st[:, 3] = syy, sp.K0 * syy, sp.K0 * syy
+    P.stress[P.kind == SOIL] = st
+    rates = SoilRates(sp)
+    fns = seepage_model(rates, **(model_options or {}))
+    pw = _pore_water_of(fns)
+    cfg = SPHConfig(dim=2, dx=dx, dt=1.0, domain_lo=(-4 * dx, -4 * dx), domain_hi=(length + 4 * dx, level + 6 * dx),
+                    c0=c0, rho_water=RHO_W, viscosity=WATER_VISCOSITY, correction=correction, alpha=ALPHA_WATER,
+                    gravity=(0.0, -G), density_reinit_every=0)
+    c_sig = pw.wave_speed(cfg)
+    cfg = cfg.replace(dt=0.2 * cfg.h / c_sig)
+    sim = Simulation(P, cfg, rate_functions=fns, wave_speed=c_sig, log=lambda *_: None)
+    initial_water_density(sim, lambda xx: np.full_like(xx, lev))
+    steps = int(math.ceil(t_end / cfg.dt))
+    acc = {"p": np.zeros(sim.particles.next_id), "n": 0}
+
+    def sample(sm):
+        if sm.step_count > steps // 2 and sm.step_count % 20 == 0:
+            so = sm.particles.kind == SOIL
+            acc["p"][sm.particles.ids[so]] += rates.pore_pressure[so]
+            acc["n"] += 1
+
+    sim.run(steps, callback=sample, every=1)
+    Pq = sim.particles
+    so = Pq.kind == SOIL
+    y0s = Pq.x0[so, 1]
+    pm = acc["p"][Pq.ids[so]] / max(acc["n"], 1)
+    inner = (Pq.x0[so, 0] > 3 * dx) & (Pq.x0[so, 0] < length - 3 * dx)
+    rows = np.unique(np.round(y0s, 9))
+    p_rows = np.array([pm[inner & (np.abs(y0s - y) < 1e-6)].mean() for y in rows])
+    return {"y": rows, "p": p_rows, "p_exact": RHO_W * G * (lev - rows), "level": lev}
+
+
 def fem_dam(r: DamResult, element_size=None):
     """FEM steady solve (fem_reference, fixed-mesh method, docs/fem_seepage.md) of the dam of
     ``r``: same L, H1, H2, crest height and k; element size h1 / 40 (-0.1% discharge error)."""
