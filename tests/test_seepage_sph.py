@@ -326,7 +326,9 @@ def test_water_partial_density_stays_its_kernel_sum(form, bound):
     "0.3 s, the dike's river over its bed) the soil's time-mean p is 10.5% (L2) off hydrostatic with the "
     "dike's model, rows -122 / +325 / +393 Pa (bottom to top) against 3155 / 2861 / 2567 Pa; 12.5% "
     "uncorrected, 10.6% with the dam's model, 7.1% with porosity_support='surface'. The flowing dike has "
-    "the same excess under its river (+20..+55 mm of head) and loses the head at its riverside toe"))
+    "the same excess under its river (+20..+55 mm of head) and loses the head at its riverside toe. Cause: "
+    "the two fixed lattices (dx, s) against the smooth sampled porosity, the water's volumes do not tile "
+    "the transition (volume sum 0.92-1.04); graded rows pass (next test)"))
 def test_standing_water_over_a_soil_layer_is_hydrostatic():
     """No flow: free water standing over a soil layer, pore water filling it (run_standing_bed). Truth:
     p = rho_w g (level - y) in the soil, the level the free water's top; within 5% (relative L2 over
@@ -334,5 +336,19 @@ def test_standing_water_over_a_soil_layer_is_hydrostatic():
     case with a river must be."""
     from verification.cases.seepage_sph import run_standing_bed
     r = run_standing_bed(correction="both", model_options=dict(continuity="as_correction", transition_drag=False))
+    err = np.sqrt(np.sum((r["p"] - r["p_exact"]) ** 2) / np.sum(r["p_exact"] ** 2))
+    assert err < 0.05, err
+
+
+def test_standing_water_over_a_graded_lattice_is_hydrostatic():
+    """The same bed with the water on rows graded with the sampled porosity (spacing sqrt(n_s / n) dx,
+    ``graded_water_rows``: the water's volumes m / (n rho_w) tile the transition): the soil's
+    time-mean p within 5% of hydrostatic (relative L2; measured 3.8% corrected at 0.3 s, rows -154 /
+    +109 / -17 Pa; 4.6% uncorrected, 4.1% with the dam's model, 4.7% over 0.3-0.6 s). Truth:
+    p = rho_w g (level - y). So the fixed-lattice bed's 10.5% above is its initial arrangement, not the
+    pressure and interaction terms as such."""
+    from verification.cases.seepage_sph import run_standing_bed
+    r = run_standing_bed(correction="both", model_options=dict(continuity="as_correction", transition_drag=False),
+                         graded=True)
     err = np.sqrt(np.sum((r["p"] - r["p_exact"]) ** 2) / np.sum(r["p_exact"] ** 2))
     assert err < 0.05, err

@@ -48,6 +48,7 @@ from pathlib import Path
 from dataclasses import dataclass, field
 
 import numpy as np
+from types import SimpleNamespace
 
 from sph import physics
 from sph.config import SPHConfig
@@ -402,8 +403,39 @@ def run_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=DA
     return res
 
 
+def graded_water_rows(soil, dx, porosity, y_top, face_sum=1.0, h_factor=1.3):
+    """Heights and porosities of water rows graded with the sampler's porosity across a horizontal
+    soil surface: from the soil's lowest row upwards, each row's spacing sqrt(n_s / n) dx with n the
+    sampled porosity (``InterfacePorosity``'s c = S_soil / face_sum, the soil continued below its
+    base as the walls complete it) midway to the next row, so that a particle's volume
+    m / (n rho_w) (m = n_s rho_w dx^2) tiles the row it sits in; up to the last whole row below
+    ``y_top``. Returns [(y, n), ...]."""
+    from sph.kernels import kernel
+    h = h_factor * dx
+    lo = soil[:, 1].min()
+    bottom = soil[np.abs(soil[:, 1] - lo) < 1e-9]
+    ext = np.vstack([soil] + [bottom - [0.0, k * dx] for k in range(1, 5)])
+    xm = 0.5 * (soil[:, 0].min() + soil[:, 0].max())
+    xs = xm + np.linspace(-0.5, 0.5, 21) * dx
+
+    def n_at(y):
+        S = np.mean([np.sum(dx * dx * kernel(np.hypot(ext[:, 0] - x, ext[:, 1] - y), h, 2)) for x in xs])
+        return 1.0 - min(S / face_sum, 1.0) * (1.0 - porosity)
+
+    rows, y = [], lo
+    while True:
+        n = n_at(y)
+        rows.append((y, n))
+        d = math.sqrt(porosity / n) * dx
+        for _ in range(5):
+            d = math.sqrt(porosity / n_at(y + 0.5 * d)) * dx
+        if y + d + 0.5 * math.sqrt(porosity / n_at(y + d)) * dx > y_top:
+            return rows
+        y += d
+
+
 def run_standing_bed(dx=0.03, correction="both", depth=0.09, level=0.346, length=0.6, t_end=0.3, porosity=0.4,
-                     E=1e6, nu=0.25, rho_s=2644.0, model_options=None) -> dict:
+                     E=1e6, nu=0.25, rho_s=2644.0, model_options=None, graded=False) -> dict:
     """Standing water over a soil layer (a river bed at rest, no flow): soil [0, L] x [0, depth] with pore
     water on its lattice sites, free water on the s = sqrt(n) dx lattice above it from (dx + s)/2 over
     the soil's top row up to the last whole row below ``level`` (the dike's river over its bed), in a
@@ -421,15 +453,28 @@ def run_standing_bed(dx=0.03, correction="both", depth=0.09, level=0.346, length
     top = y0 - 0.5 * s + math.floor((level - y0 + 0.5 * s) / s) * s
     free = lattice((0.0, y0 - 0.5 * s), (s * math.floor(length / s), top), s)   # >= (dx + s)/2 off the walls
     lev = top
+    pore = soil
+    if graded:
+        from sph.seepage_interface import InterfacePorosity
+        face = InterfacePorosity((model_options or {}).get("porosity_support", "full")).face_sum(
+            SimpleNamespace(h=1.3 * dx, dx=dx, dim=2))
+        rows = graded_water_rows(soil, dx, n, level, face)
+        pts = []
+        for y, nr in rows:
+            k = int(math.floor(length / (math.sqrt(n / nr) * dx)))
+            pts += [((i + 0.5) * length / k, y) for i in range(k)]
+        pts = np.array(pts)
+        pore, free = pts[pts[:, 1] <= soil[:, 1].max() + 1e-9], pts[pts[:, 1] > soil[:, 1].max() + 1e-9]
+        lev = rows[-1][0] + 0.5 * math.sqrt(n / rows[-1][1]) * dx
     walls, normals = box_walls((0.0, 0.0), (length, level), dx, 3, open_top=True, top_extra=2 * dx)
     m_w = n * RHO_W * dx * dx
     rho_wall = np.where(walls[:, 1] < depth + 2 * dx, n * RHO_W, RHO_W)
-    x = np.vstack([soil, soil, free, walls])
-    nw = 2 * len(soil) + len(free)
-    kind = np.r_[np.full(len(soil), SOIL), np.full(len(soil) + len(free), WATER), np.full(len(walls), WALL)]
-    rho = np.r_[np.full(len(soil), sp.rho_bar), np.full(len(soil), n * RHO_W), np.full(len(free), RHO_W), rho_wall]
-    m = np.r_[np.full(len(soil), sp.rho_bar * dx * dx), np.full(len(soil) + len(free), m_w), rho_wall * dx * dx]
-    por = np.r_[np.full(2 * len(soil), n), np.ones(len(free)), np.zeros(len(walls))]
+    x = np.vstack([soil, pore, free, walls])
+    nw = len(soil) + len(pore) + len(free)
+    kind = np.r_[np.full(len(soil), SOIL), np.full(len(pore) + len(free), WATER), np.full(len(walls), WALL)]
+    rho = np.r_[np.full(len(soil), sp.rho_bar), np.full(len(pore), n * RHO_W), np.full(len(free), RHO_W), rho_wall]
+    m = np.r_[np.full(len(soil), sp.rho_bar * dx * dx), np.full(len(pore) + len(free), m_w), rho_wall * dx * dx]
+    por = np.r_[np.full(len(soil) + len(pore), n), np.ones(len(free)), np.zeros(len(walls))]
     P = Particles(x=x, v=np.zeros_like(x), rho=rho, m=m, kind=kind.astype(np.int8), rho0=rho.copy(),
                   normal=np.vstack([np.zeros((nw, 2)), normals]), porosity=por)
     P.slip[P.kind == WALL] = slip_by_orientation(P.normal[P.kind == WALL])
