@@ -304,3 +304,52 @@ def test_seepage_rows_and_steadiness_gate_against_the_fem_itself():
     assert low["discharge_rel_err_vs_fem"]["value"] == pytest.approx(-0.1) and low["discharge"]["settled"]
     off = {r["metric"]: r for r in seepage_rows_task({}, "x", pl, fem, result(q, 0.9 * q))}
     assert off["steady_rate_mismatch"]["value"] == pytest.approx(0.1 / 0.95) and not off["discharge"]["settled"]
+
+
+# ----------------------------------------------------------------------------- FOS study (issue 13)
+def test_strength_fields_route_to_the_fos_case_and_other_cases_run_once():
+    """cohesion / friction_angle are fields of dike_failure_dry only: a strength study's default case
+    is the FOS, and a static case beside it runs once for all strength values."""
+    from verification.study import default_cases, plan_runs
+    variants = {"friction_angle": [20.0, 30.0], "landside_slope": [2.0]}
+    assert default_cases(variants) == ("dike_failure_dry",)
+    valid, _ = build_variants(variants, _default_geometry())
+    runs, refused = plan_runs(valid, ("dike_failure_dry", "dike_dry"), variants)
+    fos = [r for r in runs if r.case == "dike_failure_dry"]
+    dry = [r for r in runs if r.case == "dike_dry"]
+    assert refused == [] and sorted(r.params["friction_angle"] for r in fos) == [20.0, 30.0]
+    assert len(dry) == 1 and dry[0].params["friction_angle"] is None and dry[0].label == "landside_slope=2"
+
+
+@pytest.mark.parametrize("field, value, match", [("cohesion", -1.0, r"'cohesion'.*>= 0 Pa \(got -1.0\)"),
+                                                 ("friction_angle", 90.0, r"'friction_angle'.*\[0, 90\) degrees"),
+                                                 ("friction_angle", "steep", r"'friction_angle'.*not a number")])
+def test_bad_strength_names_the_field_and_its_range(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        build_variants({field: [20.0, value]})
+
+
+def test_fos_case_refuses_models_without_strength_reduction():
+    with pytest.raises(ValueError, match="'dike_failure_dry'.*shepard.*allowed none, both"):
+        run_study({"friction_angle": [20.0]}, models=("shepard",), out_dir=None, log=lambda *_: None,
+                  scheduler="tcp://127.0.0.1:1")
+
+
+def test_fos_study_runs_the_fem_strength_reduction_of_each_variant(tmp_path):
+    """The FEM-only FOS study on the real engine (coarse P3 mesh, h = 0.08 m, in-process cluster):
+    the variant's strength reaches the FEM, so the FOS rises with phi. Independent truth: for the
+    same slope geometry a stronger material is safer, and at phi = 20 deg, c / (gamma H) = 0.05 the
+    FOS equals the Griffiths & Lane slope family's (slope_fem: 1.386 on this mesh, 1.358 on the fine
+    one); the study must reproduce the case's own FEM on the base variant to the bracket."""
+    from dask.distributed import LocalCluster
+
+    from verification.cases.failure_sph import case_spec, fem_fos
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cl:
+        df = run_study({"friction_angle": [20.0, 30.0]}, fem_only=True, element_size=0.08,
+                       scheduler=cl.scheduler_address, out_dir=tmp_path, log=lambda *_: None)
+    fos = df[(df.metric == "fos") & (df.model == "fem")].set_index("friction_angle").value
+    assert fos[30.0] > fos[20.0] + 0.2
+    direct = fem_fos(case_spec("dike_failure_dry", fem_element_size=0.08))
+    assert fos[20.0] == pytest.approx(direct.fos, abs=1e-12)
+    assert 1.3 < fos[20.0] < 1.45                       # the G&L family (c/(gamma H) = 0.05, phi = 20)
+    assert (tmp_path / "study_fos.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

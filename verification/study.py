@@ -68,11 +68,15 @@ from .geometry import DikeGeometry, default_geometry
 from .results import REPORTS_DIR, atomic_write_text
 from .study_seepage import (MAX_INERTIA, MAX_STEPS, SeepageRefused, check_k, fem_seepage_task, is_sloped,
                             plan_seepage, seepage_rows_task, sph_seepage_task)
+from .study_failure import STRENGTH_FIELDS, check_strength, failure_rows_task, fem_fos_task, sph_fos_task, strength_of
 
-CASES = ("dike_dry", "dike_groundwater", "dike_seepage")
+CASES = ("dike_dry", "dike_groundwater", "dike_seepage", "dike_failure_dry")
 STATIC_CASES = ("dike_dry", "dike_groundwater")
 WATER_FIELDS = ("river_level", "landside_water_level", "phreatic_line")
-CASE_FIELDS = ("k",)       # seepage-case parameters a study varies (not DikeGeometry fields)
+# case parameters a study varies (not DikeGeometry fields): k of dike_seepage, the strength of
+# dike_failure_dry (study_failure.py)
+CASE_FIELDS = ("k",) + STRENGTH_FIELDS
+FIELD_CASES = {"k": "dike_seepage", "cohesion": "dike_failure_dry", "friction_angle": "dike_failure_dry"}
 TIMING_METRICS = ("wall_s", "fem_wall_s")
 ROW_COLUMNS = ["case", "model", "quantity", "section", "metric", "value", "unit"]
 
@@ -124,6 +128,9 @@ def build_variants(variants: dict, base: DikeGeometry | None = None, sections=No
         if n == "k":
             for v in vals:
                 check_k(v)
+        if n in STRENGTH_FIELDS:
+            for v in vals:
+                check_strength(n, v)
     own_sections = np.allclose(base.section_x, base.default_sections())
     valid, invalid = [], []
     for combo in itertools.product(*values):
@@ -144,7 +151,8 @@ def build_variants(variants: dict, base: DikeGeometry | None = None, sections=No
 
 def field_unit(name: str) -> str:
     """Axis unit of a study field: slopes are horizontal:vertical, k m/s, the rest lengths in m."""
-    return "[-] (horizontal:vertical)" if name.endswith("_slope") else "[m/s]" if name == "k" else "[m]"
+    units = {"k": "[m/s]", "cohesion": "[Pa]", "friction_angle": "[deg]"}
+    return "[-] (horizontal:vertical)" if name.endswith("_slope") else units.get(name, "[m]")
 
 
 def _label(params) -> str:
@@ -170,7 +178,9 @@ class Run:
 def default_cases(variants: dict) -> tuple:
     """``dike_dry`` for a geometry study; the water case (routed per variant) when a water field or
     ``k`` is varied, with ``dike_dry`` beside it only if another geometry field is varied too."""
-    water = set(variants) & (set(WATER_FIELDS) | set(CASE_FIELDS))
+    if set(variants) & set(STRENGTH_FIELDS):
+        return ("dike_failure_dry",)
+    water = set(variants) & (set(WATER_FIELDS) | {"k"})
     if not water:
         return ("dike_dry",)
     return (("dike_dry",) if set(variants) - water else ()) + ("dike_groundwater",)
@@ -189,11 +199,17 @@ def plan_runs(valid, cases, variants=(), dx=None, max_steps=MAX_STEPS, max_inert
                          "(river_level above landside_water_level): vary river_level too")
     from .cases.dike_seepage_sph import DEFAULT_K
     runs, refused, seen = [], [], set()
-    for params, g in valid:
+    for params0, g in valid:
         sloped = is_sloped(g)
         for c in cases:
             case = "dike_seepage" if c == "dike_groundwater" and sloped else c
+            # a case field of another case (k of the seepage, the strength of the FOS) is left out
+            # of this case's run, which then runs once for all its values
+            params = {**params0, **{f: None for f in CASE_FIELDS if f in params0 and FIELD_CASES[f] != case}}
             if case == "dike_seepage":
+                if (case, _label(params)) in seen:
+                    continue
+                seen.add((case, _label(params)))
                 sdx = g.particle_spacing if "particle_spacing" in variants else dx
                 try:
                     plan = plan_seepage(g, params.get("k", DEFAULT_K), sdx, max_steps, max_inertia)
@@ -202,7 +218,7 @@ def plan_runs(valid, cases, variants=(), dx=None, max_steps=MAX_STEPS, max_inert
                     continue
                 runs.append(Run(dict(params), case, g, plan))
                 continue
-            p = {**params, "k": None} if k_varied else dict(params)
+            p = dict(params)
             if (case, _label(p)) not in seen:
                 seen.add((case, _label(p)))
                 runs.append(Run(p, case, g))
@@ -291,7 +307,7 @@ def _base_case(case=None):
 def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
               models=None, base: DikeGeometry | None = None, n_workers=2, log=print,
               figure=True, case=None, element_size=None, dashboard=False, progress_every=30.0,
-              max_steps=MAX_STEPS, max_inertia=MAX_INERTIA) -> pd.DataFrame:
+              max_steps=MAX_STEPS, max_inertia=MAX_INERTIA, fem_only=False) -> pd.DataFrame:
     """Run every valid variant x case x SPH model (plus FEM) on Dask; return the sorted table.
 
     ``case`` (a ``case_file.DikeCase``, default the shipped default case) is the base: its
@@ -301,7 +317,10 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
     ``[models] cases`` when it names them, else ``default_cases(variants)``. ``dike_groundwater``
     runs as ``dike_seepage`` on a variant with sloped water (``plan_runs``; the seepage case's own
     spacing and element size unless ``dx`` / ``element_size``; ``max_steps``, ``max_inertia``
-    its admission limits, module ``study_seepage``).
+    its admission limits, module ``study_seepage``). ``dike_failure_dry`` is the factor of safety of
+    the dry dike (module ``study_failure``: FEM strength reduction and, unless ``fem_only``, the SPH
+    one for ``models`` none / both, at that case's own spacing and mesh unless ``dx`` /
+    ``element_size``).
 
     The table has the variant columns (one per varied field, ``variant``, ``section_x``,
     ``dx``, ``element_size``, ``settled``) followed by the metrics columns (case, model,
@@ -319,6 +338,9 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
     bad = [m for m in models if m not in ("none", "both", "shepard", "gradient")]
     if bad or not models:
         raise ValueError(f"models {list(models)}: allowed none, both, shepard, gradient")
+    if "dike_failure_dry" in cases and not fem_only:
+        from .study_failure import check_models
+        check_models(models)
     for name, v in (("dx", dx), ("element_size", element_size)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0):
             raise ValueError(f"study '{name}' must be a number > 0 in m (got {v!r})")
@@ -349,6 +371,27 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
         for run in runs:
             params, g, case_name, lab = run.params, run.geometry, run.case, run.label
             h = g.element_size if own_h else (h_seep if case_name == "dike_seepage" else h0)
+            if case_name == "dike_failure_dry":
+                c_f, phi_f = strength_of(params)
+                h_f = g.element_size if own_h else element_size     # None: the FOS case's own mesh
+                dx_f = g.particle_spacing if own_dx else dx            # None: the FOS case's own spacing
+                fm = () if fem_only else models
+                log(f"study: {lab}: dike_failure_dry, c = {c_f:g} Pa, phi = {phi_f:g} deg: FEM strength reduction"
+                    + (f" (element size {h_f:g} m)" if h_f else "") + (", SPH " + ", ".join(fm) if fm else ", FEM only")
+                    + (f" at dx = {dx_f:g} m" if fm and dx_f else ""))
+                fem = client.submit(fem_fos_task, g, c_f, phi_f, h_f, pure=False)
+                labels[fem.key] = f"{lab} {case_name} fem"
+                if not fm:
+                    rf = client.submit(failure_rows_task, params, lab, g, c_f, phi_f, fem, pure=False)
+                    futs[rf] = (params, case_name, "fem")
+                    labels[rf.key] = f"{lab} {case_name} fem (rows)"
+                for m in fm:
+                    sph = client.submit(sph_fos_task, g, c_f, phi_f, m, dx_f, fem, pure=False)
+                    labels[sph.key] = f"{lab} {case_name} {m}"
+                    rf = client.submit(failure_rows_task, params, lab, g, c_f, phi_f, fem, sph, pure=False)
+                    futs[rf] = (params, case_name, m)
+                    labels[rf.key] = f"{lab} {case_name} {m} (rows)"
+                continue
             if case_name == "dike_seepage":
                 pl = run.plan
                 log(f"study: {lab}: dike_seepage, k = {pl.k:g} m/s, river at {100 * pl.river_fraction:.0f}% of the "
@@ -379,7 +422,7 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
                 labels[rf.key] = f"{lab} {case_name} {m} (comparison rows)"
         n = len(futs)
         log(f"study: {len(valid)} variant(s), {len(runs)} case run(s) ({len(refused)} refused) x {len(models)} "
-            f"SPH model(s) = {n} SPH runs")
+            f"SPH model(s): {n} comparison task(s)")
         pending, done_n, seen, last = set(futs), 0, {}, time.perf_counter()
         while pending:
             try:
@@ -435,6 +478,9 @@ def run_study(variants: dict, cases=None, dx=None, scheduler=None, out_dir=None,
                 summary_figure(static, names, out / "study_syy_rel_l2.png")
                 if "dike_groundwater" in set(static.case) and (static.quantity == "syy_eff").any():
                     summary_figure(static, names, out / "study_syy_eff_rel_l2.png", quantity="syy_eff")
+            if (df.case == "dike_failure_dry").any():
+                from .study_failure import fos_figure
+                fos_figure(df, names, out / "study_fos.png")
             seep = df[df.case == "dike_seepage"]
             if len(seep):
                 seepage_figure(seep, names, out / "study_seepage.png", refused=[_label(p) for p, _ in refused])
@@ -579,8 +625,9 @@ def main(argv=None):
                     help="geometry field and its values (repeatable; the cartesian product is run)")
     ap.add_argument("--case", action="append", choices=CASES,
                     help="case to run (repeatable; default: the case file's [models] cases if given, else "
-                         "dike_dry, or the water case when a water field or k is varied; dike_groundwater runs "
-                         "as dike_seepage where the water is not a horizontal table)")
+                         "dike_dry, or the water case when a water field or k is varied, dike_failure_dry when "
+                         "cohesion or friction_angle is varied; dike_groundwater runs as dike_seepage where "
+                         "the water is not a horizontal table)")
     ap.add_argument("--max-steps", type=int, default=MAX_STEPS,
                     help="refuse a seepage variant whose SPH run needs more steps (default %(default)d)")
     ap.add_argument("--max-inertia", type=float, default=MAX_INERTIA,
@@ -592,6 +639,8 @@ def main(argv=None):
                     help="SPH particle spacing, m (default: the case file's [resolution] particle_spacing)")
     ap.add_argument("--element-size", type=float, default=None,
                     help="FEM element size, m (default: the case file's [resolution] element_size)")
+    ap.add_argument("--fem-only", action="store_true",
+                    help="dike_failure_dry: the FEM factor of safety only (no SPH strength reduction)")
     ap.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler (default: local cluster)")
     ap.add_argument("--workers", type=int, default=2, help="local cluster workers (default 2)")
     ap.add_argument("--dashboard", action="store_true", help="start the Dask dashboard of the local cluster (port 8787)")
@@ -626,10 +675,15 @@ def main(argv=None):
         df = run_study(variants, cases=tuple(a.case) if a.case else None, dx=a.dx, element_size=a.element_size,
                        scheduler=a.scheduler, out_dir=a.out, models=tuple(a.model) if a.model else None,
                        base=base, case=case, n_workers=a.workers, dashboard=a.dashboard,
-                       progress_every=a.progress_every, max_steps=a.max_steps, max_inertia=a.max_inertia)
+                       progress_every=a.progress_every, max_steps=a.max_steps, max_inertia=a.max_inertia,
+                       fem_only=a.fem_only)
     except ValueError as e:
         print(f"study: error: {e}", file=sys.stderr)
         return 2
+    if (df.case == "dike_failure_dry").any():
+        from .study_failure import fos_table
+        print("dike_failure_dry: factor of safety (strength reduction; SPH rel. error against the FEM):")
+        print(fos_table(df).to_string(float_format=lambda v: f"{v:.4g}"))
     seep = df[df.case == "dike_seepage"]
     if len(seep):
         print("dike_seepage against FEM (tension positive, p compression positive):")

@@ -102,20 +102,30 @@ class CaseSpec:
 
 
 def case_spec(name: str, dx: float | None = None, fem_element_size: float | None = None,
-              E_scale: float = 1.0) -> CaseSpec:
+              E_scale: float = 1.0, geometry=None, c: float | None = None, phi: float | None = None) -> CaseSpec:
     """The case's description (module docstring); ``dx`` default H/20 (slope), 0.02 m (dike).
     ``E_scale`` multiplies Young's modulus of both engines (a study: the small-strain FOS does not
-    depend on E, the large-deformation SPH one may)."""
+    depend on E, the large-deformation SPH one may). For ``dike_failure_dry``: ``geometry`` (a
+    ``DikeGeometry``; its water is ignored, default the default dike) and the strength ``c`` [Pa]
+    and ``phi`` [deg] (default ``slope_fem.DIKE_STRENGTH``), the fields a FOS study varies."""
     if not (isinstance(E_scale, (int, float)) and math.isfinite(E_scale) and E_scale > 0):
         raise ValueError(f"parameter 'E_scale' must be a finite number > 0 (got {E_scale!r})")
-    spec = _case_spec(name, dx, fem_element_size)
+    if name != "dike_failure_dry" and (geometry is not None or c is not None or phi is not None):
+        raise ValueError(f"parameters 'geometry', 'c', 'phi' apply to the case 'dike_failure_dry' only (got {name!r})")
+    if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) and c >= 0):
+        raise ValueError(f"parameter 'c' (cohesion) must be a finite number >= 0 Pa (got {c!r})")
+    if phi is not None and not (isinstance(phi, (int, float)) and not isinstance(phi, bool) and 0 <= phi < 90):
+        raise ValueError(f"parameter 'phi' (friction angle) must be a number in [0, 90) degrees (got {phi!r})")
+    if c == 0 and phi == 0:
+        raise ValueError("parameters 'c' and 'phi' are both 0: a body without strength has no factor of safety")
+    spec = _case_spec(name, dx, fem_element_size, geometry, c, phi)
     if E_scale != 1.0:
         spec.params = spec.params.replace(E=spec.params.E * E_scale)
         spec.fem["E"] *= E_scale
     return spec
 
 
-def _case_spec(name, dx, fem_element_size) -> CaseSpec:
+def _case_spec(name, dx, fem_element_size, geometry=None, c=None, phi=None) -> CaseSpec:
     # the FEM of the reported rows (slope_fem): its element order and its finest default mesh
     from .slope_fem import DIKE_H, DIKE_ORDER, SLOPE_H, SLOPE_ORDER
     if name == "slope_griffiths_lane":
@@ -134,14 +144,16 @@ def _case_spec(name, dx, fem_element_size) -> CaseSpec:
     if name == "dike_failure_dry":
         from ..geometry import default_geometry
         from .slope_fem import DIKE_PARAMS, DIKE_STRENGTH
-        geo = default_geometry().without_water()
+        geo = (geometry if geometry is not None else default_geometry()).without_water()
         o = geo.outline()
         p = DIKE_PARAMS
+        c = DIKE_STRENGTH.c if c is None else float(c)
+        phi = DIKE_STRENGTH.phi_deg if phi is None else float(phi)
         sp = SoilParams(E=p.E, nu=p.nu, rho_s=p.rho_dry / 0.6, porosity=0.4, k=1e-4, alpha=1.0, art_eps=0.3)
         xl = geo.x_landside_crest
         run = geo.landside_slope * geo.dike_height
         xcc = xl - 0.5 * geo.crest_width
-        return CaseSpec(name, o, sp, DIKE_STRENGTH.c, DIKE_STRENGTH.phi_deg, geo.crest_level, geo.dike_height,
+        return CaseSpec(name, o, sp, c, phi, geo.crest_level, geo.dike_height,
                         (xl, geo.crest_level), geo.ground_polyline(), (xcc, xl + 0.5 * run),
                         (xl + 0.5 * run, np.inf), float(dx or 0.02),
                         fem={"E": p.E, "nu": p.nu, "gamma": p.rho_dry * p.g, "order": DIKE_ORDER,
