@@ -7,6 +7,7 @@ Order within a stage (water layer):
     (eq. 6); the pass keeps the pairs inside the support and their kernel gradient;
  4. momentum (eq. 7) over those pairs, then body force (gravity, optionally ramped) and velocity
     damping.
+Steps 3 and 4 run on the half list by default (each water-water pair once, ``HALF_PAIRS``).
 """
 from __future__ import annotations
 
