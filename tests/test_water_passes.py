@@ -208,9 +208,20 @@ def test_periodic_channel_2d_half_list_to_round_off(mode):
     _assert_round_off(new, ref)
 
 
-@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 def test_half_list_same_numbers_on_one_and_two_threads():
-    """The chunks fix the order of every sum: 1 and 2 threads give the same bits."""
+    """The chunks fix the order of every sum: 1 and 2 threads give the same bits. make test runs
+    numba on one thread (its pool cannot grow after start-up), so there the test reruns itself in a
+    child process with NUMBA_NUM_THREADS=2."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        import os
+        import subprocess
+        import sys
+        env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
+        node = f"{__file__}::test_half_list_same_numbers_on_one_and_two_threads"
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node], env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0 and "1 passed" in r.stdout, r.stdout[-3000:] + r.stderr[-2000:]
+        return
     runs = []
     for threads in (1, 2):
         new, _ = _run_pair(_dam("both"), 100, half=True, threads=threads)
