@@ -124,12 +124,17 @@ def fos_figure(df: pd.DataFrame, names, path):
     x = names[0] if names else None
     others = [n for n in names[1:]]
     groups = d.groupby(["model"] + others, dropna=False) if others else d.groupby("model")
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    series = {}
     for key, g in groups:
         key = key if isinstance(key, tuple) else (key,)
+        i = series.setdefault(key[1:], len(series))
         lab = key[0] + "".join(f", {n}={v:g}" for n, v in zip(others, key[1:]))
-        style = dict(color="k", marker="s") if key[0] == "fem" else dict(marker="o")
+        # colour: the other fields' values; line and marker: the engine
+        style = dict(color=colours[i % len(colours)], marker="s" if key[0] == "fem" else "o",
+                     ls="-" if key[0] == "fem" else "--")
         if x is None:
-            ax.plot([0], g.value.values[:1], ls="", label=lab, **style)
+            ax.plot([0], g.value.values[:1], label=lab, **{**style, "ls": ""})
         else:
             g = g.sort_values(x)
             ax.plot(g[x], g.value, label=lab, **style)
