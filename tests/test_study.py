@@ -353,3 +353,13 @@ def test_fos_study_runs_the_fem_strength_reduction_of_each_variant(tmp_path):
     assert fos[20.0] == pytest.approx(direct.fos, abs=1e-12)
     assert 1.3 < fos[20.0] < 1.45                       # the G&L family (c/(gamma H) = 0.05, phi = 20)
     assert (tmp_path / "study_fos.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_fem_failure_at_the_first_increment_is_flagged():
+    """A bracket closing on SRF 1 is flagged (fem_first_increment = 1), any other is not."""
+    from verification.study_failure import fem_rows
+    base = {"fos": 1.0016, "fos_lo": 1.0, "fos_hi": 1.0031, "run_s": 1.0, "element_size": 0.04}
+    flag = {r["metric"]: r["value"] for r in fem_rows(base, 250.0, 30.0)}["fem_first_increment"]
+    assert flag == 1.0
+    later = {**base, "fos": 1.3578, "fos_lo": 1.3562, "fos_hi": 1.3594}
+    assert {r["metric"]: r["value"] for r in fem_rows(later, 250.0, 20.0)}["fem_first_increment"] == 0.0

@@ -684,6 +684,10 @@ def main(argv=None):
         from .study_failure import fos_table
         print("dike_failure_dry: factor of safety (strength reduction; SPH rel. error against the FEM):")
         print(fos_table(df).to_string(float_format=lambda v: f"{v:.4g}"))
+        first = df[(df.case == "dike_failure_dry") & (df.metric == "fem_first_increment") & (df.value > 0)]
+        for v in first.variant:
+            print(f"study: {v}: the FEM failed at its first SRF increment (fos_lo = 1): on this dike that has been "
+                  "the solver's failure, not the body's (docs/study_failure.md); check it on another mesh")
     seep = df[df.case == "dike_seepage"]
     if len(seep):
         print("dike_seepage against FEM (tension positive, p compression positive):")

@@ -70,9 +70,20 @@ def fem_fos_task(geometry, c: float, phi: float, element_size=None) -> dict:
     return out
 
 
+SRF_START = 1.0     # the FEM strength reduction's first SRF (fem_reference.strength_reduction)
+
+
+def failed_at_first_increment(fem: dict) -> bool:
+    """The FEM bracket closed on the first SRF (fos_lo = SRF_START): the continuation had only the
+    gravity state to start from, and on this dike such a failure has been the solver's, not the
+    body's (docs/study_failure.md: phi = 30 deg); the table flags it (``fem_first_increment``)."""
+    return abs(fem["fos_lo"] - SRF_START) < 1e-12
+
+
 def fem_rows(fem: dict, c: float, phi: float) -> list[dict]:
     from .results import metric_row
     r = [("fos", fem["fos"], "1"), ("fos_lo", fem["fos_lo"], "1"), ("fos_hi", fem["fos_hi"], "1"),
+         ("fem_first_increment", float(failed_at_first_increment(fem)), "1"),
          ("fos_half_width", 0.5 * (fem["fos_hi"] - fem["fos_lo"]), "1"), ("fem_wall_s", fem["run_s"], "s"),
          ("element_size", fem["element_size"], "m"), ("cohesion", c, "Pa"), ("friction_angle", phi, "deg")]
     return [metric_row(CASE, "fem", m, v, u) for m, v, u in r]
@@ -107,7 +118,7 @@ def failure_rows_task(params: dict, label: str, geometry, c: float, phi: float, 
 
 def fos_table(df: pd.DataFrame) -> pd.DataFrame:
     """FOS per variant and model (FEM and SPH) with the SPH's relative error against the FEM."""
-    d = df[(df.case == CASE) & df.metric.isin(["fos", "fos_rel_err_vs_fem", "fos_lower_bound"])]
+    d = df[(df.case == CASE) & df.metric.isin(["fos", "fos_rel_err_vs_fem", "fos_lower_bound", "fem_first_increment"])]
     t = d.pivot_table(index="variant", columns=["model", "metric"], values="value", aggfunc="first", sort=False)
     t.columns = [f"{m} {k}" for m, k in t.columns]
     return t
