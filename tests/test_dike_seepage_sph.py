@@ -221,3 +221,43 @@ def test_bad_input_is_refused():
         ds.run_dike(correction="all")
     with pytest.raises(ValueError, match="'t_end'"):
         ds.run_dike(river_fraction=0.0)
+
+
+@pytest.mark.parametrize("river", ["fixed", "graded"])
+def test_river_graded_normal_to_the_bed_tiles_the_transition(river):
+    """The dike's river and the pore water of its bed at t = 0 (dx = depth / 2, the run's sampler):
+    volumes that tile space have a kernel sum of 1 (eq. 1, partition of unity; 1e-3 on a lattice).
+    ``river="graded"`` (``graded_river_water``: layers graded normal to the bed and the riverside slope
+    with the sampled porosity) within 2.5% along the bed (measured 0.994-1.002; the spacing changes by
+    up to 30% within one h, a second-order quadrature error); the two fixed lattices miss by more than
+    5% (measured 0.918 in the top pore row), so the check sees the defect. Both: one particle mass, free
+    water above the ground surface and below the river level, pore water inside the soil below the
+    starting line."""
+    from sph.seepage_interface import InterfacePorosity
+    from sph.simulation import Simulation
+    from sph import physics
+    from sph.config import SPHConfig
+    from test_seepage_sph import water_volume_sum
+    g = seepage_geometry()
+    dx = g.foundation_depth / 2
+    sp = SoilParams(E=1e6, nu=0.25, porosity=0.4, k=1.0)
+    st = ds.dike_particles(g, dx, sp, c0=26.0, river=river)
+    cfg = SPHConfig(dim=2, dx=dx, dt=1e-5, domain_lo=st.lo, domain_hi=st.hi)
+    sampler = InterfacePorosity()
+    sim = Simulation(st.P, cfg, rate_functions=[sampler, physics.water_rates], log=lambda *_: None)
+    sampler(sim.particles, cfg, sim.neighbour_list(), sim.ws, None, 0.0, sim.stats)
+    P = sim.particles
+    w = np.flatnonzero(P.kind == WATER)
+    assert np.allclose(P.m[w], 0.4 * 1000.0 * dx * dx, rtol=1e-14)
+    soil = g.contains(P.x[w])
+    xf, xp = P.x[w[~soil]], P.x[w[soil]]
+    assert np.all(xf[:, 1] >= g.ground_surface_y(xf[:, 0])) and np.all(xf[:, 1] < g.river_level)
+    assert np.all(xp[:, 1] < g.water_table_y(xp[:, 0]) + 1e-12)
+    bed = w[(P.x[w, 0] > 0.1) & (P.x[w, 0] < 0.4) & (P.x[w, 1] < g.river_level - 2 * cfg.h)]
+    dev = np.max(np.abs(water_volume_sum(sim, bed) - 1.0))
+    if river == "graded":
+        assert dev < 0.025, dev
+    else:
+        assert dev > 0.05, dev
+    with pytest.raises(ValueError, match="'river'"):
+        ds.dike_particles(g, dx, sp, c0=26.0, river="smooth")

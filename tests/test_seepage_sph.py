@@ -328,7 +328,8 @@ def test_water_partial_density_stays_its_kernel_sum(form, bound):
     "uncorrected, 10.6% with the dam's model, 7.1% with porosity_support='surface'. The flowing dike has "
     "the same excess under its river (+20..+55 mm of head) and loses the head at its riverside toe. Cause: "
     "the two fixed lattices (dx, s) against the smooth sampled porosity, the water's volumes do not tile "
-    "the transition (volume sum 0.92-1.04); graded rows pass (next test)"))
+    "the transition (volume sum 0.92-1.04); graded rows pass (next test). Graded set-ups of the flowing dike and "
+    "dam do not change their discharge (docs/sph_seepage.md, 'Water graded normal to the soil faces')"))
 def test_standing_water_over_a_soil_layer_is_hydrostatic():
     """No flow: free water standing over a soil layer, pore water filling it (run_standing_bed). Truth:
     p = rho_w g (level - y) in the soil, the level the free water's top; within 5% (relative L2 over
@@ -352,3 +353,40 @@ def test_standing_water_over_a_graded_lattice_is_hydrostatic():
                          graded=True)
     err = np.sqrt(np.sum((r["p"] - r["p_exact"]) ** 2) / np.sum(r["p_exact"] ** 2))
     assert err < 0.05, err
+
+
+def water_volume_sum(sim, idx):
+    """sum_j V_j W_ij at the particles ``idx`` over the water and the walls, V_j = m_j / rho_j with the
+    sampled porosity's partial density n_j rho_w for the water (its volume at rest) and dx^2 for the walls."""
+    from scipy.spatial import cKDTree
+    from sph.kernels import kernel
+    P, h = sim.particles, sim.config.h
+    ww = np.flatnonzero((P.kind == WATER) | (P.kind == WALL))
+    V = np.where(P.kind[ww] == WATER, P.m[ww] / (np.maximum(P.porosity[ww], 1e-12) * RHO), sim.config.dx ** 2)
+    tree = cKDTree(P.x[ww])
+    return np.array([np.sum(V[nb] * kernel(np.linalg.norm(P.x[ww[nb]] - P.x[i], axis=1), h, 2))
+                     for i, nb in zip(idx, tree.query_ball_point(P.x[idx], 2 * h))])
+
+
+@pytest.mark.parametrize("graded", [False, True])
+def test_dam_water_graded_normal_to_the_face_tiles_the_transition(graded):
+    """The dam's water at its upstream face at t = 0 (dx = 0.03 m, the sampler of the run): volumes that
+    tile space have a kernel sum of 1 (eq. 1's partition of unity, to the kernel's quadrature error:
+    1e-3 on a lattice). On the two fixed lattices (dx in the soil, s = sqrt(n) dx outside, (dx + s)/2
+    apart) the water's volumes m / (n rho_w) with the smoothly sampled n do not: 0.92 in the top pore
+    column, 1.04 in the first free ones (docs/sph_seepage.md); graded columns (``graded_water``,
+    spacing sqrt(n_s / n) dx normal and along the face) do, to 2.5%: the spacing changes by up to 30%
+    within one h there, a second-order quadrature error of a few 1e-3 per 10% (measured within 1.6%).
+    The fixed lattices must miss by more than 5%, so the check sees the defect."""
+    from verification.cases.seepage_sph import build_dam
+    run = build_dam(dx=0.03, correction="both", graded=graded)
+    sim = run.sim
+    P = sim.particles
+    w = np.flatnonzero(P.kind == WATER)
+    # away from the base and more than 2h + s below the reservoir's surface (a free surface truncates the sum)
+    sel = w[(np.abs(P.x[w, 0]) < 2 * sim.config.h) & (P.x[w, 1] > 0.1) & (P.x[w, 1] < 0.2)]
+    dev = np.max(np.abs(water_volume_sum(sim, sel) - 1.0))
+    if graded:
+        assert dev < 0.025, dev
+    else:
+        assert dev > 0.05, dev

@@ -2,7 +2,11 @@
 the flow's inertia numbers, the river's free water against the riverside slope, the soil and pore
 water of ``verification.lattice.dike_particles``, the walls, and the inflow / surface-outflow
 regions that hold the river and take the landside's water away. ``dike_seepage_sph.py`` runs it
-and compares it with the FEM.
+and compares it with the FEM. ``RIVER_WATER`` says how the river and the pore water at its bed and
+slope are laid out: on two fixed lattices (``"fixed"``, the default) or on layers graded normal to
+the soil face with the sampled porosity (``"graded"``, ``graded_river_water``: the water's volumes
+tile the transition; measured, it does not change the dike's discharge: docs/sph_seepage.md, "Water
+graded normal to the soil faces").
 """
 from __future__ import annotations
 
@@ -25,6 +29,10 @@ G = 9.81
 POROSITY = 0.4
 FREE_POROSITY = 0.7        # sampled porosity above which a water particle counts as free water
 ROWS = 3                   # foundation rows of the default spacing dx = foundation depth / ROWS
+# How the river's water and the pore water at its bed and slope are laid out (dike_particles):
+# "fixed" (two fixed lattices) or "graded" (layers graded normal to the soil face; docs/sph_seepage.md)
+RIVER_SETUPS = ("fixed", "graded")
+RIVER_WATER = "fixed"
 
 
 def default_spacing(geom: DikeGeometry, rows: int = ROWS) -> float:
@@ -97,9 +105,48 @@ def river_water(geom: DikeGeometry, soil: np.ndarray, dx: float, s: float):
     return pts[keep], y_bed
 
 
+def graded_river_water(geom: DikeGeometry, soil: np.ndarray, pore: np.ndarray, dx: float, porosity: float,
+                       face_sum: float = 1.0):
+    """The river and the pore water next to its bed and the riverside slope on layers graded normal to
+    the soil surface with the sampled porosity (``seepage_sph.graded_water``): the water's volumes
+    m / (n rho_w) tile the transition, where the two fixed lattices (dx, s, (dx + s)/2 apart) leave
+    them 8% short in the top pore rows and 4% over in the first free rows (docs/sph_seepage.md). The
+    face is the bed (y_bed, the top of the soil's top row volumes) from the left wall to the riverside
+    toe and the riverside slope; the layers run from the foundation's lowest row (d = dx/2 - y_bed)
+    to the river level: below the surface they replace the lattice's pore water within y_bed of the
+    face (and stay below the starting line), above it they are the river (whole strips below the
+    level). Returns (pore water, free water, y_bed)."""
+    from .seepage_sph import face_porosity_profile, graded_water
+    hr = geom.river_level
+    bed = soil[soil[:, 0] < geom.x_riverside_toe]
+    y_bed = float(bed[:, 1].max()) + 0.5 * dx
+    x_t = geom.x_riverside_toe
+    dh = geom.dike_height
+    face = np.array([(0.0, y_bed), (x_t, y_bed), (x_t + geom.riverside_slope * dh, y_bed + dh)])
+    pts, d = graded_water(face, dx, porosity, 0.5 * dx - y_bed, hr - y_bed + dx, face_sum, side=1.0)
+    a = np.sqrt(porosity / face_porosity_profile(dx, porosity, face_sum)(d)) * dx
+    # distance of the lattice's pore water to the face (its two segments)
+    def seg_dist(p, a0, b0):
+        u = b0 - a0
+        t = np.clip(((p - a0) @ u) / (u @ u), 0.0, 1.0)
+        return np.linalg.norm(p - (a0 + t[:, None] * u), axis=1)
+    dist = np.minimum(seg_dist(pore, face[0], face[1]), seg_dist(pore, face[1], face[2]))
+    keep = dist > y_bed - 1e-9
+    wt = geom.water_table_y(pts[:, 0])
+    new_pore = pts[(d < 0) & (pts[:, 1] < wt) & (pts[:, 1] > 0) & (pts[:, 0] > 0)]
+    free = pts[(d > 0) & (pts[:, 1] + 0.5 * a <= hr + 1e-12) & (pts[:, 0] > 0)]
+    return np.vstack([pore[keep], new_pore]), free, y_bed
+
+
 def dike_particles(geom: DikeGeometry, dx: float, params: SoilParams, c0: float, layers: int = 3,
-                   every: int = 20) -> DikeSetup:
-    """Particles and regions of the seepage dike (module docstring)."""
+                   every: int = 20, river: str | None = None, porosity_support: str = "full") -> DikeSetup:
+    """Particles and regions of the seepage dike (module docstring). ``river`` (default ``RIVER_WATER``):
+    ``"fixed"``, the river on the s-lattice (``river_water``) and the pore water on the soil's, or
+    ``"graded"``, both on layers graded normal to the bed and the riverside slope
+    (``graded_river_water``, with the face sum of the run's sampler ``porosity_support``)."""
+    river = RIVER_WATER if river is None else river
+    if river not in RIVER_SETUPS:
+        raise ValueError(f"parameter 'river' must be one of {', '.join(RIVER_SETUPS)} (got {river!r})")
     n = params.porosity
     s = math.sqrt(n) * dx
     m = n * RHO_W * dx * dx
@@ -109,7 +156,13 @@ def dike_particles(geom: DikeGeometry, dx: float, params: SoilParams, c0: float,
     pore = P0.x[P0.kind == WATER]
     walls = P0.x[P0.kind == WALL]
     wn = P0.normal[P0.kind == WALL]
-    free, y_bed = river_water(geom, soil, dx, s)
+    if river == "graded" and geom.river_level > geom.foundation_depth:
+        from sph.seepage_interface import InterfacePorosity
+        from types import SimpleNamespace
+        face_sum = InterfacePorosity(porosity_support).face_sum(SimpleNamespace(h=1.3 * dx, dx=dx, dim=2))
+        pore, free, y_bed = graded_river_water(geom, soil, pore, dx, n, face_sum)
+    else:
+        free, y_bed = river_water(geom, soil, dx, s)
     # the left end wall raised to the river level + layers rows (same columns, outward normal -x)
     left = walls[:, 0] < 0
     cols = np.unique(np.round(walls[left, 0], 12))

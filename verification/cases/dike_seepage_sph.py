@@ -192,7 +192,8 @@ def run_dike(dx=None, correction="both", k=DEFAULT_K, geometry: DikeGeometry | N
                          f"got {transient_width!r})")
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, alpha=1.0)
     c0 = 10 * math.sqrt(2 * G * max(g.river_level, g.foundation_depth))
-    setup = dike_particles(g, dx, sp, c0, every=every)
+    setup = dike_particles(g, dx, sp, c0, every=every, porosity_support=(
+        MODEL_OPTIONS if model_options is None else model_options).get("porosity_support", "full"))
     rates = SoilRates(sp)
     # the seepage model of the rectangular dam (seepage_sph.seepage_model: the transition's porosity
     # and wall densities, the water's continuity, the skeleton, the transition drag, Biot pore water)

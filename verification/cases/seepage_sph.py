@@ -100,8 +100,13 @@ class DamSetup:
     counts: dict
 
 
-def dam_particles(length, h1, h2, dx, params: SoilParams, c0, reservoir=None, layers=3, every=20):
-    """Particles and flow regions of the rectangular dam (module docstring)."""
+def dam_particles(length, h1, h2, dx, params: SoilParams, c0, reservoir=None, layers=3, every=20, graded=False,
+                  face_sum=1.0):
+    """Particles and flow regions of the rectangular dam (module docstring). ``graded``: the water
+    within 3 dx of each soil face (pore water) and the reservoirs (free water) on columns graded
+    normal to the face with the sampled porosity (``graded_water``; ``face_sum`` the sampler's,
+    ``InterfacePorosity.face_sum``), instead of the two fixed lattices (dx in the soil, s outside,
+    (dx + s)/2 apart) whose volumes do not tile the transition (docs/sph_seepage.md)."""
     n = params.porosity
     s = math.sqrt(n) * dx
     m = n * RHO_W * dx * dx
@@ -119,6 +124,25 @@ def dam_particles(length, h1, h2, dx, params: SoilParams, c0, reservoir=None, la
     depth_pore = hD[wet] - pore[:, 1]
     up = lattice((-w1, 0.0), (0.0, math.floor(h1 / s) * s), s)
     down = lattice((length, 0.0), (length + w2, math.floor(h2 / s) * s), s)
+    if graded:
+        band = 3 * dx
+        inner = (pore[:, 0] > band) & (pore[:, 0] < length - band)
+        d0 = -(band - 0.5 * dx)
+        top = Hs + 2 * dx
+        pu, du = graded_water([(0.0, 0.0), (0.0, top)], dx, n, d0, w1, face_sum, side=1.0)
+        pd, dd = graded_water([(length, 0.0), (length, top)], dx, n, d0, w2, face_sum, side=-1.0)
+
+        def below(x_):
+            return np.sqrt(np.maximum(h1 ** 2 - (h1 ** 2 - h2 ** 2) * np.clip(x_, 0, length) / length, 0.0))
+
+        # each layer's strip top below its level: the points' spacing a is sqrt(n_s / n) dx
+        au = np.sqrt(n / face_porosity_profile(dx, n, face_sum)(du)) * dx
+        ad = np.sqrt(n / face_porosity_profile(dx, n, face_sum)(dd)) * dx
+        pore = np.vstack([pore[inner], pu[(du < 0) & (pu[:, 1] < below(pu[:, 0]))],
+                          pd[(dd < 0) & (pd[:, 1] < below(pd[:, 0]))]])
+        depth_pore = below(pore[:, 0]) - pore[:, 1]
+        up = pu[(du > 0) & (pu[:, 1] + 0.5 * au <= h1 + 1e-12)]
+        down = pd[(dd > 0) & (pd[:, 1] + 0.5 * ad <= h2 + 1e-12)]
     walls, normals = box_walls((-w1, 0.0), (length + w2, Hs), dx, layers, open_top=True, top_extra=2 * dx)
     free = np.vstack([up, down])
     rho_free = np.r_[hydrostatic_density(h1 - up[:, 1], RHO_W, p0, G), hydrostatic_density(h2 - down[:, 1], RHO_W, p0, G)]
@@ -292,9 +316,10 @@ class DamRun:
 
 def build_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=DAM["h1"], h2=DAM["h2"],
               porosity=0.4, E=1e6, nu=0.25, rho_s=2644.0, every=20, alpha_water=ALPHA_WATER, log=None,
-              model_options=None) -> DamRun:
+              model_options=None, graded=False) -> DamRun:
     """Particles, regions and simulation of the dam (module docstring) at Dupuit's initial state.
-    ``h2 = h1`` gives the same geometry at rest (no flow: a hydrostatic check of the transition)."""
+    ``h2 = h1`` gives the same geometry at rest (no flow: a hydrostatic check of the transition).
+    ``graded``: the water at the faces on columns graded with the sampled porosity (``dam_particles``)."""
     if not (k > 0 and math.isfinite(k)):
         raise ValueError(f"parameter 'k' must be > 0 (hydraulic conductivity, m/s; got {k!r})")
     if not (0 < h2 <= h1):
@@ -302,7 +327,9 @@ def build_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=
     dx = h1 / RESOLUTION if dx is None else dx
     sp = SoilParams(E=E, nu=nu, rho_s=rho_s, porosity=porosity, k=k, alpha=1.0)
     c0 = 10 * math.sqrt(2 * G * h1)
-    setup = dam_particles(length, h1, h2, dx, sp, c0, every=every)
+    face = InterfacePorosity((model_options or {}).get("porosity_support", "full")).face_sum(
+        SimpleNamespace(h=1.3 * dx, dx=dx, dim=2))
+    setup = dam_particles(length, h1, h2, dx, sp, c0, every=every, graded=graded, face_sum=face)
     rates = SoilRates(sp)
     fns = seepage_model(rates, **(model_options or {}))
     pw = _pore_water_of(fns)
@@ -324,7 +351,7 @@ def build_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=
 def run_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=DAM["h1"], h2=DAM["h2"],
             porosity=0.4, E=1e6, nu=0.25, rho_s=2644.0, t_end_fraction=3.0, window_fraction=1.0,
             every=20, sample_every=200, alpha_water=ALPHA_WATER, log=None, probe=None,
-            model_options=None) -> DamResult:
+            model_options=None, graded=False) -> DamResult:
     """Run the dam (module docstring) to ``t_end_fraction`` t_s; rates over the last
     ``window_fraction`` t_s. ``dx`` default h1 / RESOLUTION. ``probe(sim, run)``, if given, is
     called at every history sample (diagnostics)."""
@@ -335,7 +362,7 @@ def run_dam(dx=None, correction="both", k=DEFAULT_K, length=DAM["length"], h1=DA
                          f"(got {window_fraction!r})")
     dx = h1 / RESOLUTION if dx is None else dx
     run = build_dam(dx, correction, k, length, h1, h2, porosity, E, nu, rho_s, every, alpha_water, log,
-                    model_options)
+                    model_options, graded)
     sim, setup, rates, cfg, head = run.sim, run.setup, run.rates, run.sim.config, run.head
     ts = dam_time_scale(k, length, h1, h2, porosity)
     t_end = t_end_fraction * ts
@@ -432,6 +459,109 @@ def graded_water_rows(soil, dx, porosity, y_top, face_sum=1.0, h_factor=1.3):
         if y + d + 0.5 * math.sqrt(porosity / n_at(y + d)) * dx > y_top:
             return rows
         y += d
+
+
+# ----------------------------------------------------------------------------- water graded normal to a soil face
+def face_porosity_profile(dx, porosity, face_sum=1.0, h_factor=1.3):
+    """n(d): the porosity ``InterfacePorosity`` samples at signed distance d (m, positive into the
+    free water) from a plane face of a square soil lattice of spacing dx (rows at d = -(j + 1/2) dx,
+    the soil continued as far as the kernel reaches: walls complete a truncated support),
+    averaged along the face: n = 1 - min(S / face_sum, 1) (1 - n_s), S the lattice's kernel sum
+    of volumes dx^2 (eq. 1). Returns a vectorised callable (a table on a 1e-3 dx grid)."""
+    from sph.kernels import kernel
+    h = h_factor * dx
+    rows = -(np.arange(int(math.ceil(2 * h / dx)) + 2) + 0.5) * dx
+    cols = (np.arange(-int(math.ceil(2 * h / dx)) - 2, int(math.ceil(2 * h / dx)) + 3)) * dx
+    offs = np.linspace(-0.5, 0.5, 21)[:-1] * dx
+    d_tab = np.arange(-2 * h - dx, 2 * h + dx, 1e-3 * dx)
+    X, Y = np.meshgrid(cols, rows)
+    S = np.zeros_like(d_tab)
+    for o in offs:
+        r = np.hypot((X.ravel() - o)[None, :], d_tab[:, None] - Y.ravel()[None, :])
+        S += dx * dx * kernel(r, h, 2).sum(axis=1)
+    S /= len(offs)
+    n_tab = 1.0 - np.minimum(S / face_sum, 1.0) * (1.0 - porosity)
+
+    def n_of_d(d):
+        return np.interp(d, d_tab, n_tab, left=porosity, right=1.0)
+    return n_of_d
+
+
+def graded_layers(n_of_d, dx, porosity, d_start, d_end):
+    """Layers parallel to a soil face graded with the sampled porosity n(d) (``face_porosity_profile``):
+    from d_start upwards, each layer's distance to the next a = sqrt(n_s / n) dx with n taken midway
+    (fixed point), so that a particle of volume m / (n rho_w) (m = n_s rho_w dx^2) on a layer with
+    the along-layer spacing sqrt(n_s / n(d_k)) dx tiles its strip; up to the last layer whose strip
+    ends below d_end. The 1D construction of ``graded_water_rows``, for any face. Returns [(d, n), ...]."""
+    out, d = [], float(d_start)
+    while True:
+        n = float(n_of_d(d))
+        out.append((d, n))
+        a = math.sqrt(porosity / n) * dx
+        for _ in range(5):
+            a = math.sqrt(porosity / float(n_of_d(d + 0.5 * a))) * dx
+        a_next = math.sqrt(porosity / float(n_of_d(d + a))) * dx
+        if d + a + 0.5 * a_next > d_end + 1e-12:
+            return out
+        d += a
+
+
+def offset_points(vertices, d, spacing, side=1.0):
+    """Points every ``spacing`` (the first spacing/2 from the start) along the curve at distance |d|
+    from the open polyline ``vertices`` on the side ``sign(side d)`` (+: left of the direction of
+    travel): offset segments, trimmed at their intersection on the inside of a turn, joined by an arc
+    of radius |d| around the vertex on the outside (the curve of points at distance |d|)."""
+    v = np.asarray(vertices, float)
+    off = side * d
+    pieces = []
+    segs = []
+    for a, b in zip(v[:-1], v[1:]):
+        u = (b - a) / np.linalg.norm(b - a)
+        nl = np.array([-u[1], u[0]])
+        segs.append((a + off * nl, b + off * nl, u, nl))
+    cur = segs[0][0]
+    for k, (a, b, u, nl) in enumerate(segs):
+        end = b
+        if k + 1 < len(segs):
+            a2, b2, u2, nl2 = segs[k + 1]
+            turn = u[0] * u2[1] - u[1] * u2[0]
+            if turn * off > 0:          # inside of the turn: the offset lines intersect
+                A = np.column_stack([u, -u2])
+                t = np.linalg.solve(A, a2 - a)
+                end = a + t[0] * u
+                pieces.append(np.vstack([cur, end]))
+                cur = end
+                segs[k + 1] = (end, b2, u2, nl2)
+                continue
+            pieces.append(np.vstack([cur, end]))
+            # outside: an arc around the vertex from this normal to the next
+            c = v[k + 1]
+            a0 = math.atan2(off * nl[1], off * nl[0])
+            a1 = math.atan2(off * nl2[1], off * nl2[0])
+            da = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
+            ang = a0 + da * np.linspace(0, 1, 33)
+            pieces.append(c + abs(off) * np.column_stack([np.cos(ang), np.sin(ang)]))
+            cur = a2
+            continue
+        pieces.append(np.vstack([cur, end]))
+    curve = np.vstack(pieces)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))]
+    at = (np.arange(int(math.floor(s[-1] / spacing))) + 0.5) * spacing
+    return np.column_stack([np.interp(at, s, curve[:, 0]), np.interp(at, s, curve[:, 1])])
+
+
+def graded_water(vertices, dx, porosity, d_start, d_end, face_sum=1.0, side=1.0, h_factor=1.3):
+    """Water points on layers graded normal to the soil face ``vertices`` (open polyline; the water on
+    its ``side``, +1 left of the direction of travel), from the signed distance d_start (< 0, in the
+    soil) to d_end, each layer's points at the spacing sqrt(n_s / n(d)) dx along it
+    (``graded_layers``, ``offset_points``). Returns (points, d of each point)."""
+    n_of_d = face_porosity_profile(dx, porosity, face_sum, h_factor)
+    pts, ds = [], []
+    for d, n in graded_layers(n_of_d, dx, porosity, d_start, d_end):
+        p = offset_points(vertices, d, math.sqrt(porosity / n) * dx, side)
+        pts.append(p)
+        ds.append(np.full(len(p), d))
+    return np.vstack(pts), np.concatenate(ds)
 
 
 def run_standing_bed(dx=0.03, correction="both", depth=0.09, level=0.346, length=0.6, t_end=0.3, porosity=0.4,
