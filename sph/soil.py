@@ -218,6 +218,7 @@ class SoilRates:
     S: np.ndarray = field(default=None, repr=False)
     vol: np.ndarray = field(default=None, repr=False)
     inv_rho2: np.ndarray = field(default=None, repr=False)
+    pw: np.ndarray = field(default=None, repr=False)
     n_front: np.ndarray = field(default=None, repr=False)
     n_back: np.ndarray = field(default=None, repr=False)
 
@@ -269,6 +270,7 @@ class SoilRates:
             self.S = np.ones(n)
             self.vol = np.zeros(n)
             self.inv_rho2 = np.zeros(n)
+            self.pw = np.zeros(n)
             self.n_front = np.zeros(n, dtype=np.int64)
             self.n_back = np.zeros(n, dtype=np.int64)
 
@@ -304,10 +306,12 @@ class SoilRates:
         pair_j, pair_k = self._pair_buffers(nl)
         # 1. per soil row: pore pressure (water layer's ws.p is n p_f, see coupling.py), the drag's
         #    kernel sum, L_i, total stress (eq. 4), artificial stress; S_i of water rows
+        soil_passes.particle_ratios(P.m, P.rho, ws.p, P.porosity, P.kind, has_water, self.vol, self.inv_rho2,
+                                    self.pw)
         soil_passes.skeleton_pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, index, h, box, per,
                                     SOIL_NEIGHBOURS, has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
                                     ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
-                                    self.inv_rho2, pair_j, pair_k, self.n_front, self.n_back)
+                                    self.pw, pair_j, pair_k, self.n_front, self.n_back)
         if use_gradient:
             stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, SOIL)
         # 2. walls extrapolated from the soil's total stress and velocity

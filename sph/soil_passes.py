@@ -16,8 +16,9 @@ Order of one evaluation (soil.py ``SoilRates.__call__``):
    water neighbours, eqs. 3, 20), the drag's kernel sum S_i (the same sum's denominator), the
    correction matrix L_i (eq. 21, soil and wall neighbours), the total stress
    sigma_s = sigma' - (1 - n) p_f I (eq. 4) and the artificial stress R_i; water rows get S_i over
-   their soil neighbours; every row gets V = m / rho and 1 / rho^2, which pass 2 reads per pair
-   instead of dividing per pair. The pass keeps the pairs inside the support with their kernel
+   their soil neighbours. V = m / rho, 1 / rho^2 and the water's V p / n come per particle from
+   ``particle_ratios`` (called first), which passes 1 and 2 read per pair instead of dividing
+   per pair. The pass keeps the pairs inside the support with their kernel
    quantity (F(r) = W'(r)/r for soil and wall neighbours, W for the other layer) in the slots of
    i's list row, so passes 2 and 3 neither visit the pairs beyond the support nor recompute a
    root or a kernel (a root only for the artificial stress's W where R_i + R_j != 0);
@@ -51,17 +52,34 @@ CUT_MARGIN = 1e-12
 
 
 @njit(parallel=True, cache=True)
+def particle_ratios(m, rho, p, porosity, kind, with_water, vol, inv_rho2, pw):
+    """Per row, before pass 1: ``vol`` = m / rho, ``inv_rho2`` = 1 / rho^2 and, on water rows
+    (``with_water``), ``pw`` = (m / rho) p / n, the pore-pressure term of a water neighbour.
+
+    The same IEEE operations, in the same order, as the per-pair expressions they replace in
+    pass 1 (``m[j] / rho[j] * w``, ``vj * p[j] / porosity[j] * w`` evaluate left to right), so
+    the sums keep their bits; pass 1 then divides per pair only where the kernel needs it.
+    """
+    for i in prange(m.shape[0]):
+        vi = m[i] / rho[i]
+        vol[i] = vi
+        inv_rho2[i] = 1.0 / (rho[i] * rho[i])
+        if with_water and kind[i] == WATER:
+            pw[i] = vi * p[i] / porosity[i]
+
+
+@njit(parallel=True, cache=True)
 def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, periodic,
                     neighbour_kinds, with_water, use_shepard, use_gradient, eig_min, art_eps,
-                    L, regular, pore, S, sig, R, vol, inv_rho2, pair_j, pair_k, n_front, n_back):
+                    L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back):
     """Per-row quantities of the skeleton before the walls are filled (module docstring, 1).
 
     Soil rows: ``pore`` (p_f = sum_w V_w (p_w / n_w) W / sum_w V_w W, 0 without water
     neighbours; ``p`` is the water layer's partial stress n p_f), ``S`` (sum_w V_w W, 1 if
     zero; with ``use_shepard``), ``L``/``regular`` (with ``use_gradient``), ``sig`` and ``R``.
     Water rows: ``S`` = sum over soil neighbours (with ``use_shepard``). Other rows: S = 1,
-    R = 0. Without water (``with_water`` False) ``pore`` is 0 on every row. Every row: ``vol``,
-    ``inv_rho2``.
+    R = 0. Without water (``with_water`` False) ``pore`` is 0 on every row. Reads ``vol`` and
+    ``pw`` (``particle_ratios``, called before).
 
     The pairs inside the support are kept for the later passes in the slots of i's list row
     (``pair_j``: j, ``pair_k``: the kernel quantity): a soil row keeps its soil and wall
@@ -75,8 +93,6 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
     shepard = with_water and use_shepard
     for i in prange(n):
         ki = kind[i]
-        vol[i] = m[i] / rho[i]
-        inv_rho2[i] = 1.0 / (rho[i] * rho[i])
         n_front[i] = 0
         n_back[i] = 0
         if ki != SOIL:
@@ -96,7 +112,7 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
                     if r2 > r2cut:
                         continue
                     w = w_value(np.sqrt(r2), h, ad)
-                    s += m[j] / rho[j] * w
+                    s += vol[j] * w
                     if w != 0.0:
                         pair_j[start[i] + c] = j
                         pair_k[start[i] + c] = w
@@ -125,9 +141,8 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
                 if r2 > r2cut:
                     continue
                 w = w_value(np.sqrt(r2), h, ad)
-                vj = m[j] / rho[j]
-                num += vj * p[j] / porosity[j] * w
-                den += vj * w
+                num += pw[j] * w
+                den += vol[j] * w
                 if w != 0.0:
                     pair_j[last - cb] = j
                     pair_k[last - cb] = w
@@ -272,10 +287,11 @@ def skeleton_pass_2(x, v, v_ext, m, rho, vol, inv_rho2, sig, R, porosity, S, kin
                 rhoj = rho[j]
                 rj2 = inv_rho2[j]
             vr = (vix - ejx) * dx + (viy - ejy) * dy
-            pi_ij = 0.0
-            if vr < 0.0:
-                mu_ij = h * vr / (r2 + eta2)
-                pi_ij = (-alpha * c_sig * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+            # Monaghan's Pi_ij without a branch (approaching or not is a coin toss for the branch
+            # predictor): for vr >= 0, min(vr, 0) = +-0 makes mu_ij +-0 and Pi_ij exactly +0.0,
+            # the value the branch gave; for vr < 0 the same operations as before
+            mu_ij = h * min(vr, 0.0) / (r2 + eta2)
+            pi_ij = (-alpha * c_sig * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
             rs0 = ri0 + R[j, 0]
             rs1 = ri1 + R[j, 1]
             rs2 = ri2_ + R[j, 2]
