@@ -30,6 +30,15 @@ Bit-identity of two versions (issue 15: an optimisation must not change the numb
 ``state`` runs STEPS steps of the dam set-up (at RESOLUTION, default 21) and saves position,
 velocity, density and pressure in id order with the list rebuild and fallback counts;
 ``compare`` prints the largest absolute difference of each field (0.0 = bit for bit).
+
+Per-pass profile of a workload (issue 15: where a step's time goes):
+
+    python -m verification.bench_ab profile WORKLOAD [STEPS]
+
+runs WORKLOAD's 3 warm-up steps, then wraps every numba dispatcher that the modules of ``sph``
+hold (Python-level calls only: calls between compiled kernels stay compiled) and the list rebuild
+in a timer and runs STEPS steps; prints ms per step and share of each, the rest as ``python``
+(the step's Python glue, numpy calls, the integrator's array copies).
 """
 from __future__ import annotations
 
@@ -87,6 +96,71 @@ def dike(groundwater, correction, steps):
     return out["ts"], out["moving"]
 
 
+def profile(work, steps):
+    """ms per step per pass after warm-up (module docstring); returns {name: ms per step}."""
+    import numba.core.registry as reg
+    spent = {}
+    out = {}
+
+    def timed(name, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
+        return wrapper
+
+    def run(sim):
+        for _ in range(3):
+            sim.step()
+        wrapped = []
+        for mname, mod in list(sys.modules.items()):
+            if not mname.startswith("sph") or mod is None:
+                continue
+            for attr, fn in list(vars(mod).items()):
+                if isinstance(fn, reg.CPUDispatcher):
+                    wrapped.append((mod, attr, fn))
+                    setattr(mod, attr, timed(f"{fn.py_func.__module__.split('.')[-1]}.{fn.__name__}", fn))
+        build = sim._build_list
+        sim._build_list = timed("list_rebuild", build)
+        try:
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                sim.step()
+            out["total"] = time.perf_counter() - t0
+        finally:
+            for mod, attr, fn in wrapped:
+                setattr(mod, attr, fn)
+            sim._build_list = build
+        out["rebuilds"] = sim.stats["rebuilds"]
+
+    if work == "dam":
+        run(dam_sim(21))
+    else:
+        from .cases import dike as dike_case
+        from .geometry import DikeGeometry
+        layer, corr = work[len("dike_"):].rsplit("_", 1)
+
+        def settle(sim, **_):
+            run(sim)
+            raise _Timed
+
+        dike_case.settle = settle
+        try:
+            dike_case.run_sph_dike(DikeGeometry(), layer == "groundwater", correction=corr)
+        except _Timed:
+            pass
+    total = out["total"]
+    ms = {k: 1e3 * v / steps for k, v in spent.items()}
+    ms["python"] = 1e3 * total / steps - sum(ms.values())
+    print(f"profile {work}: {steps} steps, {1e3 * total / steps:.2f} ms per step, threads={numba.get_num_threads()}, "
+          f"list builds so far {out['rebuilds']}")
+    for k, v in sorted(ms.items(), key=lambda kv: -kv[1]):
+        print(f"  {k:45s} {v:8.3f} ms  {100 * v / (1e3 * total / steps):5.1f}%")
+    return ms
+
+
 def dam_sim(resolution=21):
     from .cases.dam_break_setup import dam_break_particles, make_config, time_step
     from sph.simulation import Simulation
@@ -130,6 +204,9 @@ def main(argv=None):
         return
     if work == "compare":
         compare(argv[1], argv[2])
+        return
+    if work == "profile":
+        profile(argv[1], int(argv[2]) if len(argv) > 2 else 100)
         return
     steps = int(argv[1]) if len(argv) > 1 else 100
     if steps < 1:
