@@ -308,10 +308,11 @@ class SoilRates:
         #    kernel sum, L_i, total stress (eq. 4), artificial stress; S_i of water rows
         soil_passes.particle_ratios(P.m, P.rho, ws.p, P.porosity, P.kind, has_water, self.vol, self.inv_rho2,
                                     self.pw)
-        soil_passes.skeleton_pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, index, h, box, per,
-                                    SOIL_NEIGHBOURS, has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
-                                    ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
-                                    self.pw, pair_j, pair_k, self.n_front, self.n_back)
+        pass_1, pass_2 = soil_passes.pair_passes()
+        pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, index, h, box, per,
+               SOIL_NEIGHBOURS, has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
+               ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
+               self.pw, pair_j, pair_k, self.n_front, self.n_back)
         if use_gradient:
             stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, SOIL)
         # 2. walls extrapolated from the soil's total stress and velocity
@@ -322,11 +323,11 @@ class SoilRates:
         ad = 15.0 / (7.0 * math.pi * h * h)
         w_dp = w_value(cfg.dx, h, ad)
         c_drag = cfg.rho_water * sp.g_ref / sp.k
-        soil_passes.skeleton_pass_2(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
-                                    P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
-                                    self.n_back, h, box, per, IS_WALL, ws.L, use_gradient,
-                                    momentum_mode(cfg, use_gradient), sp.c_p, sp.alpha, sp.beta, sp.art_n if sp.art_eps > 0 else 0.0, w_dp, has_water, c_drag,
-                                    use_shepard, self.grad_v, ws.drho, ws.dv, self.drag)
+        pass_2(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
+               P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
+               self.n_back, h, box, per, IS_WALL, ws.L, use_gradient,
+               momentum_mode(cfg, use_gradient), sp.c_p, sp.alpha, sp.beta, sp.art_n if sp.art_eps > 0 else 0.0, w_dp, has_water, c_drag,
+               use_shepard, self.grad_v, ws.drho, ws.dv, self.drag)
         # 4. stress rate of the material (eqs. 12-15), body force, load
         self.material.stress_rate(P, self.grad_v, SOIL, ws.dstress)
         add_body_force(ws.dv, P.v, P.kind, SOIL, g, damping)

@@ -37,6 +37,8 @@ stresses are both clearly compressive is written without the trigonometric eigen
 """
 from __future__ import annotations
 
+import types
+
 import numpy as np
 from numba import njit, prange
 
@@ -358,3 +360,36 @@ def water_drag(v, vol, rho, porosity, kind, start, pair_j, pair_k, n_front, c_dr
         ri = rho[i]
         drag[i, 0] = ax / ri
         drag[i, 1] = ay / ri
+
+
+# Round-off variants of passes 1 and 2 (issue 15, docs/performance.md): the same source compiled
+# with LLVM allowed to fuse a multiply and an add into one FMA ('contract', both passes) and to
+# replace a division by a loop-invariant by a multiplication with its reciprocal ('arcp', pass 1:
+# r / h and the kernel's 1 / h). Each contracted or reciprocal operation rounds once instead of
+# twice, so results differ from the exact kernels by round-off (tests/test_soil_passes.py bounds
+# it against reference_call); no re-association ('reassoc' is not set), so every sum still
+# adds its terms in list order. False: the exact passes, bit for bit the reference kernels.
+FAST_ARITHMETIC = True
+
+
+def _variant(dispatcher, name, flags):
+    """``dispatcher``'s Python function compiled again under ``name`` with fastmath ``flags``
+    (its own name, so numba's cache keeps the two builds apart)."""
+    py = dispatcher.py_func
+    code = py.__code__.replace(co_name=name, co_qualname=name)
+    fn = types.FunctionType(code, py.__globals__, name, py.__defaults__, py.__closure__)
+    fn.__qualname__ = name
+    fn.__module__ = py.__module__
+    fn.__doc__ = py.__doc__
+    return njit(parallel=True, cache=True, fastmath=flags)(fn)
+
+
+skeleton_pass_1_fast = _variant(skeleton_pass_1, "skeleton_pass_1_fast", {"arcp", "contract"})
+skeleton_pass_2_fast = _variant(skeleton_pass_2, "skeleton_pass_2_fast", {"contract"})
+
+
+def pair_passes():
+    """(pass 1, pass 2) as ``FAST_ARITHMETIC`` selects."""
+    if FAST_ARITHMETIC:
+        return skeleton_pass_1_fast, skeleton_pass_2_fast
+    return skeleton_pass_1, skeleton_pass_2

@@ -8,13 +8,16 @@ same floating-point operations in the same order; any re-association would show 
 States are disordered, with random velocities and stresses in compression and tension (so the
 artificial stress, its pow and its compressive shortcut are all exercised), on columns with walls
 and neighbour lists with a skin (pairs beyond the support are listed and skipped).
+
+The default passes (``soil_passes.FAST_ARITHMETIC``: FMA contraction, reciprocal of h) are a
+round-off change of the exact ones; the last tests bound them against the same reference.
 """
 import math
 
 import numpy as np
 import pytest
 
-from sph import physics
+from sph import physics, soil_passes
 from sph.artificial_stress import artificial_stress, artificial_stress_row
 from sph.config import SPHConfig
 from sph.kernels import grad_factor, kernel_factor, w_value
@@ -31,6 +34,13 @@ class ReferenceSoilRates(SoilRates):
 
     def __call__(self, P, cfg, nl, ws, g, damping, stats):
         return self.reference_call(P, cfg, nl, ws, g, damping, stats)
+
+
+@pytest.fixture(autouse=True)
+def exact_passes(monkeypatch):
+    """The bit-for-bit tests run the exact passes; the round-off variants (FAST_ARITHMETIC, the
+    default) are tested at the end of this file against the same reference."""
+    monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", False)
 
 
 def _bits(a):
@@ -151,3 +161,49 @@ def test_pairs_skipped_before_the_root_have_a_zero_kernel():
             assert w_value(np.sqrt(r2), h, ad) == 0.0 and grad_factor(np.sqrt(r2), h, ad) == 0.0
         # and the cut is tight: a pair just inside the support is kept
         assert w_value(np.sqrt(4.0 * h * h * (1 - 1e-6)), h, ad) > 0.0
+
+
+# The round-off variants (soil_passes.FAST_ARITHMETIC). Each fused multiply-add or reciprocal
+# multiplication rounds once where the exact pass rounds twice: at most a few ulp per operation,
+# ~1e-16 of the largest term, times the ~30 terms of a row's sum. Tolerance 1e-13 of each field's
+# largest magnitude, for one evaluation and for a 30-step run (measured: <= 5.4e-16 and <= 3e-16,
+# docs/performance.md): a margin of 200x for cancellation in the sums, while a wrong term, sign or
+# pair would show at 1e-3 or more.
+ROUND_OFF = 1e-13
+
+
+def _close(a, b, what, tol=ROUND_OFF):
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    scale = max(float(np.abs(b).max()), 1e-300)
+    err = float(np.abs(a - b).max()) / scale
+    assert err <= tol, f"{what}: max |difference| / max |value| = {err:.3g} > {tol:g}"
+    return err
+
+
+@pytest.mark.parametrize("saturated", [False, True])
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_fast_arithmetic_evaluation_is_the_reference_to_round_off(monkeypatch, saturated, correction):
+    monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", True)
+    a_sim, a = _evaluated(SoilRates, saturated, correction, damping=3.0)
+    b_sim, b = _evaluated(ReferenceSoilRates, saturated, correction, damping=3.0)
+    for name in ("dv", "drho", "dstress", "L"):
+        _close(getattr(a_sim.ws, name), getattr(b_sim.ws, name), name)
+    assert np.array_equal(a_sim.ws.regular, b_sim.ws.regular)
+    for name in ("sig", "pore_pressure", "drag", "R", "S", "v_ext", "grad_v"):
+        _close(getattr(a, name), getattr(b, name), name)
+    assert a_sim.stats["fallbacks"] == b_sim.stats["fallbacks"]
+
+
+@pytest.mark.parametrize("saturated, correction", [(False, "both"), (True, "both"), (True, "none")])
+def test_fast_arithmetic_run_is_the_reference_to_round_off(monkeypatch, saturated, correction):
+    monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", True)
+    a_sim, _ = _column_sim(SoilRates, saturated, correction, damping=5.0)
+    b_sim, _ = _column_sim(ReferenceSoilRates, saturated, correction, damping=5.0)
+    a_sim.run(30)
+    b_sim.run(30)
+    assert np.array_equal(a_sim.particles.ids, b_sim.particles.ids)
+    for name in ("v", "rho", "stress"):
+        _close(getattr(a_sim.particles, name), getattr(b_sim.particles, name), name)
+    # positions: relative to the motion, not to the coordinates (which would hide a wrong step)
+    _close(a_sim.particles.x - a_sim.particles.x0, b_sim.particles.x - b_sim.particles.x0, "x - x0")
