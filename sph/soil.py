@@ -285,6 +285,19 @@ class SoilRates:
             self._pair_k = np.empty(room)
         return self._pair_j, self._pair_k
 
+    @staticmethod
+    def _kind_groups(nl, kind):
+        """The list rows grouped by kind for pass 1 (soil_passes.kind_groups), built once per
+        neighbour list (kept on the list object, which a rebuild replaces)."""
+        grp = getattr(nl, "_soil_groups", None)
+        if grp is None:
+            n = nl.start.shape[0] - 1
+            grp = (np.empty(nl.index.shape[0], dtype=nl.index.dtype), np.empty(n, dtype=np.int64),
+                   np.empty(n, dtype=np.int64))
+            soil_passes.kind_groups(nl.start, nl.index, kind, SOIL_NEIGHBOURS, *grp)
+            nl._soil_groups = grp
+        return grp
+
     def after_stage(self, P, cfg, ws) -> None:
         """The material's return map after each RK2 stage (elastoplastic laws)."""
         if getattr(self.material, "return_map", None) is not None:
@@ -309,8 +322,9 @@ class SoilRates:
         soil_passes.particle_ratios(P.m, P.rho, ws.p, P.porosity, P.kind, has_water, self.vol, self.inv_rho2,
                                     self.pw)
         pass_1, pass_2 = soil_passes.pair_passes()
-        pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, index, h, box, per,
-               SOIL_NEIGHBOURS, has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
+        grouped, n_a, n_b = self._kind_groups(nl, P.kind)
+        pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a, n_b, h, box, per,
+               has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
                ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
                self.pw, pair_j, pair_k, self.n_front, self.n_back)
         if use_gradient:

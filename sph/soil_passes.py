@@ -8,7 +8,10 @@ order, with the same floating-point operations as the one-idea-per-kernel passes
 ``coupling.other_layer_kernel_sum``, ``coupling.darcy_drag``, ``correction.correction_matrices``,
 ``soil.total_stress``, ``artificial_stress.artificial_stress``), which stay as the readable
 reference: tests/test_soil_passes.py checks the fused evaluation against them to 0.0 (bit for
-bit). No fastmath here: it would let LLVM re-associate the sums and the numbers would move.
+bit) when ``FAST_ARITHMETIC`` is False. By default passes 1 and 2 run as round-off variants
+compiled with FMA contraction (and, pass 1, reciprocal multiplication): no re-association, so
+the sums keep their order (``FAST_ARITHMETIC`` at the end of this module); tests/test_soil_passes.py
+bounds the difference.
 
 Order of one evaluation (soil.py ``SoilRates.__call__``):
 
@@ -54,6 +57,34 @@ CUT_MARGIN = 1e-12
 
 
 @njit(parallel=True, cache=True)
+def kind_groups(start, index, kind, neighbour_kinds, grouped, n_a, n_b):
+    """Each list row reordered by kind, once per neighbour list: its skeleton neighbours
+    (``neighbour_kinds``, soil and walls, not water) first, then its water neighbours, each
+    group in list order (``n_a[i]``, ``n_b[i]`` entries; other kinds dropped).
+
+    Pass 1 sums the skeleton's moments over the first group and the pore pressure over the
+    second: separate accumulators, so each sum sees the same terms in the same order as over the
+    mixed list, but without a branch on the neighbour's kind per entry (the kinds alternate in
+    cell order: a coin toss for the branch predictor) and, for water rows, without the entries
+    of other kinds."""
+    for i in prange(start.shape[0] - 1):
+        c = start[i]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            kj = kind[j]
+            if kj != WATER and neighbour_kinds[kj]:
+                grouped[c] = j
+                c += 1
+        n_a[i] = c - start[i]
+        for q in range(start[i], start[i + 1]):
+            j = index[q]
+            if kind[j] == WATER:
+                grouped[c] = j
+                c += 1
+        n_b[i] = c - start[i] - n_a[i]
+
+
+@njit(parallel=True, cache=True)
 def particle_ratios(m, rho, p, porosity, kind, with_water, vol, inv_rho2, pw):
     """Per row, before pass 1: ``vol`` = m / rho, ``inv_rho2`` = 1 / rho^2 and, on water rows
     (``with_water``), ``pw`` = (m / rho) p / n, the pore-pressure term of a water neighbour.
@@ -71,8 +102,8 @@ def particle_ratios(m, rho, p, porosity, kind, with_water, vol, inv_rho2, pw):
 
 
 @njit(parallel=True, cache=True)
-def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, periodic,
-                    neighbour_kinds, with_water, use_shepard, use_gradient, eig_min, art_eps,
+def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n_b, h, box, periodic,
+                    with_water, use_shepard, use_gradient, eig_min, art_eps,
                     L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back):
     """Per-row quantities of the skeleton before the walls are filled (module docstring, 1).
 
@@ -81,7 +112,8 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
     zero; with ``use_shepard``), ``L``/``regular`` (with ``use_gradient``), ``sig`` and ``R``.
     Water rows: ``S`` = sum over soil neighbours (with ``use_shepard``). Other rows: S = 1,
     R = 0. Without water (``with_water`` False) ``pore`` is 0 on every row. Reads ``vol`` and
-    ``pw`` (``particle_ratios``, called before).
+    ``pw`` (``particle_ratios``, called before) and the list grouped by kind (``kind_groups``:
+    ``grouped``, ``n_a``, ``n_b``).
 
     The pairs inside the support are kept for the later passes in the slots of i's list row
     (``pair_j``: j, ``pair_k``: the kernel quantity): a soil row keeps its soil and wall
@@ -106,8 +138,8 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
             elif ki == WATER:
                 s = 0.0
                 c = 0
-                for q in range(start[i], start[i + 1]):
-                    j = index[q]
+                for q in range(start[i], start[i] + n_a[i]):
+                    j = grouped[q]
                     if kind[j] != SOIL:
                         continue
                     dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
@@ -133,12 +165,27 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
         cf = 0
         cb = 0
         last = start[i + 1] - 1
-        for q in range(start[i], start[i + 1]):
-            j = index[q]
-            kj = kind[j]
-            if kj == WATER:
-                if not with_water:
-                    continue
+        for q in range(start[i], start[i] + n_a[i]):
+            j = grouped[q]
+            dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
+            if r2 > r2cut:
+                continue
+            gf = grad_factor(np.sqrt(r2), h, ad)
+            if gf == 0.0:
+                continue
+            pair_j[start[i] + cf] = j
+            pair_k[start[i] + cf] = gf
+            cf += 1
+            if use_gradient:
+                f = gf * m[j] / rho[j]
+                # A = sum V_j grad W (x) (x_j - x_i), grad W = f x_ij, x_j - x_i = -x_ij
+                axx -= f * dx * dx
+                axy -= f * dx * dy
+                ayy -= f * dy * dy
+        if with_water:
+            b0 = start[i] + n_a[i]
+            for q in range(b0, b0 + n_b[i]):
+                j = grouped[q]
                 dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
                 if r2 > r2cut:
                     continue
@@ -149,22 +196,6 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, index, h, box, 
                     pair_j[last - cb] = j
                     pair_k[last - cb] = w
                     cb += 1
-            elif neighbour_kinds[kj]:
-                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
-                if r2 > r2cut:
-                    continue
-                gf = grad_factor(np.sqrt(r2), h, ad)
-                if gf == 0.0:
-                    continue
-                pair_j[start[i] + cf] = j
-                pair_k[start[i] + cf] = gf
-                cf += 1
-                if use_gradient:
-                    f = gf * m[j] / rho[j]
-                    # A = sum V_j grad W (x) (x_j - x_i), grad W = f x_ij, x_j - x_i = -x_ij
-                    axx -= f * dx * dx
-                    axy -= f * dx * dy
-                    ayy -= f * dy * dy
         n_front[i] = cf
         n_back[i] = cb
         if use_gradient:
