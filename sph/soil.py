@@ -305,7 +305,8 @@ class SoilRates:
 
     def __call__(self, P, cfg, nl, ws, g, damping, stats):
         """One force evaluation of the skeleton and the coupling (order: soil_passes.py; the same
-        numbers as the pass-by-pass kernels of this module, coupling.py and correction.py)."""
+        numbers as the pass-by-pass kernels of this module, coupling.py and correction.py: to
+        round-off by default, bit for bit with ``soil_passes.FAST_ARITHMETIC`` False)."""
         if P.dim != 2:
             raise ValueError("the soil skeleton is implemented for 2D plane strain only (parameter 'dim' = 2)")
         sp = self.params
@@ -359,7 +360,8 @@ class SoilRates:
         """The same evaluation pass by pass with the one-idea kernels (soil_velocity_gradient,
         soil_momentum, coupling.*, correction.correction_matrices, total_stress,
         artificial_stress): the readable form of ``__call__``, which must give the same numbers
-        bit for bit (tests/test_soil_passes.py)."""
+        bit for bit with the exact passes and to round-off with the default ones
+        (``soil_passes.FAST_ARITHMETIC``, tests/test_soil_passes.py)."""
         if P.dim != 2:
             raise ValueError("the soil skeleton is implemented for 2D plane strain only (parameter 'dim' = 2)")
         sp = self.params
