@@ -40,6 +40,7 @@ from . import artificial_stress, correction, coupling, soil_boundary, soil_passe
 from .kernels import grad_factor, kernel_factor, w_value
 from .kinds import IS_WALL, SOIL, SOIL_NEIGHBOURS, WALL, WATER
 from .materials import LinearElastic, material_from_description
+from .neighbours import half_chunks
 from .materials.elastic import jaumann_stress_rate  # noqa: F401  (re-exported: the elastic law's kernel)
 from .physics import add_body_force, count_fallbacks, momentum_mode
 from .soil_params import SoilParams
@@ -286,6 +287,19 @@ class SoilRates:
         return self._pair_j, self._pair_k
 
     @staticmethod
+    def _half_chunks(nl, kind, soil):
+        """The chunks of the half-list pass 2 (neighbours.half_chunks over the soil rows) and its
+        accumulator (n + spill rows), built once per neighbour list (kept on the list object):
+        an event at a rebuild, not a cost of the time loop."""
+        hc = getattr(nl, "_soil_half", None)
+        if hc is None:
+            tb, own, soff, slen = half_chunks(soil, nl.start, nl.index, kind, SOIL, soil_passes.HALF_CHUNKS)
+            n = nl.start.shape[0] - 1
+            hc = (tb, own, soff, slen, np.empty((n + int(soff[-1]), soil_passes.ACC_SOIL)))
+            nl._soil_half = hc
+        return hc
+
+    @staticmethod
     def _kind_groups(nl, kind):
         """The list rows grouped by kind for pass 1 (soil_passes.kind_groups), built once per
         neighbour list (kept on the list object, which a rebuild replaces)."""
@@ -306,7 +320,8 @@ class SoilRates:
     def __call__(self, P, cfg, nl, ws, g, damping, stats):
         """One force evaluation of the skeleton and the coupling (order: soil_passes.py; the same
         numbers as the pass-by-pass kernels of this module, coupling.py and correction.py: to
-        round-off by default, bit for bit with ``soil_passes.FAST_ARITHMETIC`` False)."""
+        round-off by default, bit for bit with ``soil_passes.FAST_ARITHMETIC`` and
+        ``soil_passes.HALF_PAIRS`` False)."""
         if P.dim != 2:
             raise ValueError("the soil skeleton is implemented for 2D plane strain only (parameter 'dim' = 2)")
         sp = self.params
@@ -324,10 +339,12 @@ class SoilRates:
                                     self.pw)
         pass_1, pass_2 = soil_passes.pair_passes()
         grouped, n_a, n_b = self._kind_groups(nl, P.kind)
+        mode = momentum_mode(cfg, use_gradient)
+        half = soil_passes.HALF_PAIRS and mode != 3     # mode 3 is not antisymmetric (soil_passes.py)
         pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a, n_b, h, box, per,
                has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
                ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
-               self.pw, pair_j, pair_k, self.n_front, self.n_back)
+               self.pw, pair_j, pair_k, self.n_front, self.n_back, half)
         if use_gradient:
             stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, SOIL)
         # 2. walls extrapolated from the soil's total stress and velocity
@@ -338,11 +355,21 @@ class SoilRates:
         ad = 15.0 / (7.0 * math.pi * h * h)
         w_dp = w_value(cfg.dx, h, ad)
         c_drag = cfg.rho_water * sp.g_ref / sp.k
-        pass_2(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
-               P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
-               self.n_back, h, box, per, IS_WALL, ws.L, use_gradient,
-               momentum_mode(cfg, use_gradient), sp.c_p, sp.alpha, sp.beta, sp.art_n if sp.art_eps > 0 else 0.0, w_dp, has_water, c_drag,
-               use_shepard, self.grad_v, ws.drho, ws.dv, self.drag)
+        art_n = sp.art_n if sp.art_eps > 0 else 0.0
+        if half:
+            tb, own, soff, slen, acc = self._half_chunks(nl, P.kind, soil)
+            soil_passes.half_pass()(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
+                                    P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
+                                    self.n_back, h, box, per, IS_WALL, ws.L, mode, sp.c_p, sp.alpha, sp.beta, art_n,
+                                    w_dp, has_water, c_drag, use_shepard, tb, own, soff, slen, acc, self.drag)
+            soil_passes.skeleton_pass_2_finish(soil, P.rho, own, soff, slen, acc, ws.L, use_gradient, self.grad_v,
+                                               ws.drho, ws.dv)
+        else:
+            pass_2(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
+                   P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
+                   self.n_back, h, box, per, IS_WALL, ws.L, use_gradient,
+                   mode, sp.c_p, sp.alpha, sp.beta, art_n, w_dp, has_water, c_drag,
+                   use_shepard, self.grad_v, ws.drho, ws.dv, self.drag)
         # 4. stress rate of the material (eqs. 12-15), body force, load
         self.material.stress_rate(P, self.grad_v, SOIL, ws.dstress)
         add_body_force(ws.dv, P.v, P.kind, SOIL, g, damping)

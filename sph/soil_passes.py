@@ -8,7 +8,7 @@ order, with the same floating-point operations as the one-idea-per-kernel passes
 ``coupling.other_layer_kernel_sum``, ``coupling.darcy_drag``, ``correction.correction_matrices``,
 ``soil.total_stress``, ``artificial_stress.artificial_stress``), which stay as the readable
 reference: tests/test_soil_passes.py checks the fused evaluation against them to 0.0 (bit for
-bit) when ``FAST_ARITHMETIC`` is False. By default passes 1 and 2 run as round-off variants
+bit) when ``FAST_ARITHMETIC`` and ``HALF_PAIRS`` are False. By default passes 1 and 2 run as round-off variants
 compiled with FMA contraction (and, pass 1, reciprocal multiplication): no re-association, so
 the sums keep their order (``FAST_ARITHMETIC`` at the end of this module); tests/test_soil_passes.py
 bounds the difference.
@@ -27,7 +27,8 @@ Order of one evaluation (soil.py ``SoilRates.__call__``):
    root or a kernel (a root only for the artificial stress's W where R_i + R_j != 0);
 2. the wall extrapolation (soil_boundary.py, needs the soil's total stress);
 3. ``skeleton_pass_2``, over soil rows: velocity gradient and continuity (eqs. 10, 6), momentum
-   (eq. 11) and the Darcy drag on the soil (eqs. 16-17) in one neighbour loop;
+   (eq. 11) and the Darcy drag on the soil (eqs. 16-17) in one neighbour loop (by default over
+   the half list of the soil-soil pairs, ``HALF_PAIRS``: ``skeleton_pass_2_half`` + ``_finish``);
 4. ``water_drag``, over water rows: the drag on the water (needs S_j of its soil neighbours).
 
 Savings that keep the numbers: pairs beyond the support are skipped before the square root
@@ -104,7 +105,7 @@ def particle_ratios(m, rho, p, porosity, kind, with_water, vol, inv_rho2, pw):
 @njit(parallel=True, cache=True)
 def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n_b, h, box, periodic,
                     with_water, use_shepard, use_gradient, eig_min, art_eps,
-                    L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back):
+                    L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back, half=False):
     """Per-row quantities of the skeleton before the walls are filled (module docstring, 1).
 
     Soil rows: ``pore`` (p_f = sum_w V_w (p_w / n_w) W / sum_w V_w W, 0 without water
@@ -120,6 +121,8 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n
     neighbours with F(r) = W'(r)/r != 0 from the front (``n_front[i]`` of them, list order), its
     water neighbours with W != 0 from the back (``n_back[i]``, list order read backwards); a
     water row keeps its soil neighbours with W != 0 from the front (with ``with_water``).
+    With ``half`` a soil row keeps in its front only the soil neighbours j > i and the walls (the
+    half list of ``skeleton_pass_2_half``); its moments still sum over all of them.
     """
     n = x.shape[0]
     ad = kernel_factor(h, 2)
@@ -175,7 +178,8 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n
                 continue
             pair_j[start[i] + cf] = j
             pair_k[start[i] + cf] = gf
-            cf += 1
+            # half list: a soil pair is kept by its lower row only (stored anyway, no branch)
+            cf += 0 if half and j < i and kind[j] == SOIL else 1
             if use_gradient:
                 f = gf * m[j] / rho[j]
                 # A = sum V_j grad W (x) (x_j - x_i), grad W = f x_ij, x_j - x_i = -x_ij
@@ -360,6 +364,203 @@ def skeleton_pass_2(x, v, v_ext, m, rho, vol, inv_rho2, sig, R, porosity, S, kin
             drag[i, 1] = dry / rhoi
 
 
+# The half list of pass 2 (issue 15, docs/performance.md). For a soil-soil pair the terms of
+# eqs. 10 and 11 are exactly antisymmetric in modes 0-2: with x_ji = -x_ij and the same F(r),
+# B = (v_j - v_i) (x) F x_ij is the same for both rows (G_i += V_j B, G_j += V_i B) and the
+# momentum's pair factor A (stress divergence sigma_i/rho_i^2 g_i + sigma_j/rho_j^2 g_j with
+# g_i = F L_i x_ij, g_j = F L_j x_ij in the compatible form, the artificial stress and Pi_ij on
+# (g_i + g_j)/2) changes sign exactly (dv_i += m_j A, dv_j -= m_i A). Mode 3 (L_i on both sides)
+# is not antisymmetric and keeps the gather pass. Each pair is evaluated once, by its lower row;
+# the rows are split into HALF_CHUNKS fixed chunks (neighbours.half_chunks, as water.py): a chunk
+# adds to rows beyond its own range in its spill rows, which skeleton_pass_2_finish adds in chunk
+# order, so the sums do not depend on the thread count. Walls and the drag stay gathers.
+HALF_PAIRS = True
+HALF_CHUNKS = 8
+ACC_SOIL = 6   # acc columns: G (xx, xy, yx, yy), dv (x, y)
+
+
+@njit(parallel=True, cache=True)
+def skeleton_pass_2_half(x, v, v_ext, m, rho, vol, inv_rho2, sig, R, porosity, S, kind, targets, start, pair_j,
+                         pair_k, n_front, n_back, h, box, periodic, is_wall, L, mode, c_sig, alpha, beta, art_n,
+                         w_dp, with_water, c_drag, use_shepard, tb, own, soff, slen, acc, drag):
+    """The sums of ``skeleton_pass_2`` (modes 0-2) over the half list pass 1 kept with ``half``,
+    into ``acc`` (``skeleton_pass_2_finish`` writes grad_v, drho and dv); the drag on the soil
+    rows into ``drag`` as ``skeleton_pass_2`` does."""
+    n = x.shape[0]
+    ad = kernel_factor(h, 2)
+    eta2 = 0.01 * h * h
+    nchunk = tb.shape[0] - 1
+    for ch in prange(nchunk):
+        for r in range(own[ch], own[ch + 1]):
+            for k in range(ACC_SOIL):
+                acc[r, k] = 0.0
+        for r in range(n + soff[ch], n + soff[ch] + slen[ch]):
+            for k in range(ACC_SOIL):
+                acc[r, k] = 0.0
+        top = own[ch + 1]
+        sbase = n + soff[ch] - top
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            gxx = acc[i, 0]
+            gxy = acc[i, 1]
+            gyx = acc[i, 2]
+            gyy = acc[i, 3]
+            ax_sum = acc[i, 4]
+            ay_sum = acc[i, 5]
+            drx = 0.0
+            dry = 0.0
+            vix = v_ext[i, 0]
+            viy = v_ext[i, 1]
+            uix = v[i, 0]
+            uiy = v[i, 1]
+            rhoi = rho[i]
+            ri2 = inv_rho2[i]
+            sixx = sig[i, 0]
+            siyy = sig[i, 1]
+            sixy = sig[i, 2]
+            ri0 = R[i, 0]
+            ri1 = R[i, 1]
+            ri2_ = R[i, 2]
+            l00 = L[i, 0, 0]
+            l01 = L[i, 0, 1]
+            l10 = L[i, 1, 0]
+            l11 = L[i, 1, 1]
+            voli = vol[i]
+            mi = m[i]
+            si = S[i]
+            nn = porosity[i]
+            if with_water:
+                last = start[i + 1] - 1
+                for c in range(n_back[i]):
+                    j = pair_j[last - c]
+                    w = pair_k[last - c]
+                    if use_shepard:
+                        w = w / (0.5 * (si + S[j]))
+                    cc = vol[j] * nn * nn * c_drag * w
+                    drx += cc * (v[j, 0] - uix)
+                    dry += cc * (v[j, 1] - uiy)
+                drag[i, 0] = drx / rhoi
+                drag[i, 1] = dry / rhoi
+            for q in range(start[i], start[i] + n_front[i]):
+                j = pair_j[q]
+                f = pair_k[q]
+                kj = kind[j]
+                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
+                volj = vol[j]
+                ejx = v_ext[j, 0]
+                ejy = v_ext[j, 1]
+                ux = ejx - vix
+                uy = ejy - viy
+                bxx = ux * f * dx
+                bxy = ux * f * dy
+                byx = uy * f * dx
+                byy = uy * f * dy
+                gxx += volj * bxx
+                gxy += volj * bxy
+                gyx += volj * byx
+                gyy += volj * byy
+                if mode == 0:
+                    gix = f * dx
+                    giy = f * dy
+                    gjx = gix
+                    gjy = giy
+                else:
+                    six = l00 * dx + l01 * dy
+                    siy = l10 * dx + l11 * dy
+                    sjx = L[j, 0, 0] * dx + L[j, 0, 1] * dy
+                    sjy = L[j, 1, 0] * dx + L[j, 1, 1] * dy
+                    if mode == 1:
+                        gix = f * six
+                        giy = f * siy
+                        gjx = f * sjx
+                        gjy = f * sjy
+                    else:
+                        gix = 0.5 * f * (six + sjx)
+                        giy = 0.5 * f * (siy + sjy)
+                        gjx = gix
+                        gjy = giy
+                gx = 0.5 * (gix + gjx)
+                gy = 0.5 * (giy + gjy)
+                wall = is_wall[kj]
+                if wall:
+                    mj = volj * rhoi
+                    rj2 = ri2
+                    rhoj = rhoi
+                else:
+                    mj = m[j]
+                    rhoj = rho[j]
+                    rj2 = inv_rho2[j]
+                vr = (vix - ejx) * dx + (viy - ejy) * dy
+                mu_ij = h * min(vr, 0.0) / (r2 + eta2)
+                pi_ij = (-alpha * c_sig * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+                rs0 = ri0 + R[j, 0]
+                rs1 = ri1 + R[j, 1]
+                rs2 = ri2_ + R[j, 2]
+                fa = 0.0
+                if art_n > 0.0 and (rs0 != 0.0 or rs1 != 0.0 or rs2 != 0.0):
+                    fa = (w_value(np.sqrt(r2), h, ad) / w_dp) ** art_n
+                rxx = fa * rs0
+                ryy = fa * rs1
+                rxy = fa * rs2
+                ax = (sixx * gix + sixy * giy) * ri2 + (sig[j, 0] * gjx + sig[j, 2] * gjy) * rj2 \
+                    + rxx * gx + rxy * gy - pi_ij * gx
+                ay = (sixy * gix + siyy * giy) * ri2 + (sig[j, 2] * gjx + sig[j, 1] * gjy) * rj2 \
+                    + rxy * gx + ryy * gy - pi_ij * gy
+                ax_sum += mj * ax
+                ay_sum += mj * ay
+                if not wall:
+                    row = j if j < top else sbase + j
+                    acc[row, 0] += voli * bxx
+                    acc[row, 1] += voli * bxy
+                    acc[row, 2] += voli * byx
+                    acc[row, 3] += voli * byy
+                    acc[row, 4] -= mi * ax
+                    acc[row, 5] -= mi * ay
+            acc[i, 0] = gxx
+            acc[i, 1] = gxy
+            acc[i, 2] = gyx
+            acc[i, 3] = gyy
+            acc[i, 4] = ax_sum
+            acc[i, 5] = ay_sum
+
+
+@njit(parallel=True, cache=True)
+def skeleton_pass_2_finish(targets, rho, own, soff, slen, acc, L, use_gradient, grad_v, drho, dv):
+    """grad_v, drho and dv of the soil rows from the sums of ``skeleton_pass_2_half`` (spills added
+    in chunk order), as ``skeleton_pass_2`` forms them."""
+    n = rho.shape[0]
+    for t in prange(targets.shape[0]):
+        i = targets[t]
+        for ch in range(slen.shape[0]):
+            r = i - own[ch + 1]
+            if 0 <= r < slen[ch]:
+                row = n + soff[ch] + r
+                for k in range(ACC_SOIL):
+                    acc[i, k] += acc[row, k]
+        gxx = acc[i, 0]
+        gxy = acc[i, 1]
+        gyx = acc[i, 2]
+        gyy = acc[i, 3]
+        if use_gradient:
+            l00 = L[i, 0, 0]
+            l01 = L[i, 0, 1]
+            l10 = L[i, 1, 0]
+            l11 = L[i, 1, 1]
+            g00 = gxx * l00 + gxy * l01
+            g01 = gxx * l10 + gxy * l11
+            g10 = gyx * l00 + gyy * l01
+            g11 = gyx * l10 + gyy * l11
+        else:
+            g00, g01, g10, g11 = gxx, gxy, gyx, gyy
+        grad_v[i, 0, 0] = g00
+        grad_v[i, 0, 1] = g01
+        grad_v[i, 1, 0] = g10
+        grad_v[i, 1, 1] = g11
+        drho[i] = -rho[i] * (g00 + g11)
+        dv[i, 0] = acc[i, 4]
+        dv[i, 1] = acc[i, 5]
+
+
 @njit(parallel=True, cache=True)
 def water_drag(v, vol, rho, porosity, kind, start, pair_j, pair_k, n_front, c_drag, use_shepard, S, drag):
     """Drag acceleration on the water rows (eqs. 16-17, ``coupling.darcy_drag``) over the soil
@@ -417,6 +618,7 @@ def _variant(dispatcher, name, flags):
 
 skeleton_pass_1_fast = _variant(skeleton_pass_1, "skeleton_pass_1_fast", {"arcp", "contract"})
 skeleton_pass_2_fast = _variant(skeleton_pass_2, "skeleton_pass_2_fast", {"contract"})
+skeleton_pass_2_half_fast = _variant(skeleton_pass_2_half, "skeleton_pass_2_half_fast", {"contract"})
 
 
 def pair_passes():
@@ -424,3 +626,8 @@ def pair_passes():
     if FAST_ARITHMETIC:
         return skeleton_pass_1_fast, skeleton_pass_2_fast
     return skeleton_pass_1, skeleton_pass_2
+
+
+def half_pass():
+    """The half-list pass 2 as ``FAST_ARITHMETIC`` selects (used when ``HALF_PAIRS``, modes 0-2)."""
+    return skeleton_pass_2_half_fast if FAST_ARITHMETIC else skeleton_pass_2_half

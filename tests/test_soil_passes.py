@@ -9,8 +9,9 @@ States are disordered, with random velocities and stresses in compression and te
 artificial stress, its pow and its compressive shortcut are all exercised), on columns with walls
 and neighbour lists with a skin (pairs beyond the support are listed and skipped).
 
-The default passes (``soil_passes.FAST_ARITHMETIC``: FMA contraction, reciprocal of h) are a
-round-off change of the exact ones; the last tests bound them against the same reference.
+The default passes (``soil_passes.FAST_ARITHMETIC``: FMA contraction, reciprocal of h, and
+``soil_passes.HALF_PAIRS``: pass 2 over the half list of the soil-soil pairs) are a round-off change
+of the exact ones; the last tests bound them against the same reference.
 """
 import math
 
@@ -41,6 +42,7 @@ def exact_passes(monkeypatch):
     """The bit-for-bit tests run the exact passes; the round-off variants (FAST_ARITHMETIC, the
     default) are tested at the end of this file against the same reference."""
     monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", False)
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", False)
 
 
 def _bits(a):
@@ -207,3 +209,72 @@ def test_fast_arithmetic_run_is_the_reference_to_round_off(monkeypatch, saturate
         _close(getattr(a_sim.particles, name), getattr(b_sim.particles, name), name)
     # positions: relative to the motion, not to the coordinates (which would hide a wrong step)
     _close(a_sim.particles.x - a_sim.particles.x0, b_sim.particles.x - b_sim.particles.x0, "x - x0")
+
+
+# The half list of pass 2 (soil_passes.HALF_PAIRS): each soil-soil pair is evaluated once and its
+# exactly antisymmetric terms added to both rows, so a row's sum adds the same terms in another
+# order (plus the FMA contraction of FAST_ARITHMETIC): round-off, the same bound ROUND_OFF.
+@pytest.mark.parametrize("fast", [False, True])
+@pytest.mark.parametrize("saturated", [False, True])
+@pytest.mark.parametrize("correction", ["none", "both"])
+def test_half_list_evaluation_is_the_reference_to_round_off(monkeypatch, fast, saturated, correction):
+    monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", fast)
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", True)
+    a_sim, a = _evaluated(SoilRates, saturated, correction, damping=3.0)
+    b_sim, b = _evaluated(ReferenceSoilRates, saturated, correction, damping=3.0)
+    soil = a_sim.particles.kind == SOIL
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", False)
+    _, full = _evaluated(SoilRates, saturated, correction, damping=3.0)
+    assert 0 < a.n_front[soil].sum() < 0.75 * full.n_front[soil].sum()    # it ran over a half list
+    for name in ("dv", "drho", "dstress", "L"):
+        _close(getattr(a_sim.ws, name), getattr(b_sim.ws, name), name)
+    for name in ("drag", "grad_v"):
+        _close(getattr(a, name), getattr(b, name), name)
+
+
+@pytest.mark.parametrize("momentum", ["symmetric", "off", "particle"])
+def test_half_list_other_momentum_forms(monkeypatch, momentum):
+    """Symmetric and plain forms are antisymmetric (half list, round-off); the particle-wise form
+    (L_i on both sides) is not and keeps the gather pass (bit for bit)."""
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", True)
+    a_sim, _ = _evaluated(SoilRates, True, "both", momentum=momentum)
+    b_sim, _ = _evaluated(ReferenceSoilRates, True, "both", momentum=momentum)
+    if momentum == "particle":
+        assert_same_bits(a_sim.ws.dv, b_sim.ws.dv, "dv")
+    else:
+        _close(a_sim.ws.dv, b_sim.ws.dv, "dv")
+    _close(a_sim.ws.dstress, b_sim.ws.dstress, "dstress")
+
+
+@pytest.mark.parametrize("saturated, correction", [(False, "both"), (True, "both")])
+def test_half_list_run_is_the_reference_to_round_off(monkeypatch, saturated, correction):
+    """30 steps with a list rebuild (new chunks): the state to round-off."""
+    monkeypatch.setattr(soil_passes, "FAST_ARITHMETIC", True)
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", True)
+    a_sim, _ = _column_sim(SoilRates, saturated, correction, damping=5.0)
+    b_sim, _ = _column_sim(ReferenceSoilRates, saturated, correction, damping=5.0)
+    a_sim.run(30)
+    b_sim.run(30)
+    assert a_sim.stats["rebuilds"] >= 1
+    assert np.array_equal(a_sim.particles.ids, b_sim.particles.ids)
+    for name in ("v", "rho", "stress"):
+        _close(getattr(a_sim.particles, name), getattr(b_sim.particles, name), name)
+    _close(a_sim.particles.x - a_sim.particles.x0, b_sim.particles.x - b_sim.particles.x0, "x - x0")
+
+
+def test_half_list_sums_do_not_depend_on_the_thread_count(monkeypatch):
+    """Fixed chunks: 1 thread and 2 threads give the same bits (run with NUMBA_NUM_THREADS=2)."""
+    import numba
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs NUMBA_NUM_THREADS >= 2")
+    monkeypatch.setattr(soil_passes, "HALF_PAIRS", True)
+    out = []
+    for nt in (1, 2):
+        numba.set_num_threads(nt)
+        try:
+            s, _ = _evaluated(SoilRates, True, "both")
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        out.append((s.ws.dv.copy(), s.ws.drho.copy()))
+    assert_same_bits(out[0][0], out[1][0], "dv")
+    assert_same_bits(out[0][1], out[1][1], "drho")
