@@ -263,10 +263,20 @@ def test_half_list_run_is_the_reference_to_round_off(monkeypatch, saturated, cor
 
 
 def test_half_list_sums_do_not_depend_on_the_thread_count(monkeypatch):
-    """Fixed chunks: 1 thread and 2 threads give the same bits (run with NUMBA_NUM_THREADS=2)."""
+    """Fixed chunks: 1 thread and 2 threads give the same bits. make test pins numba to one thread
+    (its pool cannot grow after start-up), so there the test reruns itself in a child process with
+    NUMBA_NUM_THREADS=2."""
     import numba
     if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs NUMBA_NUM_THREADS >= 2")
+        import os
+        import subprocess
+        import sys
+        env = {**os.environ, "NUMBA_NUM_THREADS": "2"}
+        node = f"{__file__}::test_half_list_sums_do_not_depend_on_the_thread_count"
+        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node], env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0 and "1 passed" in r.stdout, r.stdout[-3000:] + r.stderr[-2000:]
+        return
     monkeypatch.setattr(soil_passes, "HALF_PAIRS", True)
     out = []
     for nt in (1, 2):
