@@ -341,10 +341,18 @@ class SoilRates:
         grouped, n_a, n_b = self._kind_groups(nl, P.kind)
         mode = momentum_mode(cfg, use_gradient)
         half = soil_passes.HALF_PAIRS and mode != 3     # mode 3 is not antisymmetric (soil_passes.py)
-        pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a, n_b, h, box, per,
-               has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
-               ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
-               self.pw, pair_j, pair_k, self.n_front, self.n_back, half)
+        if half:    # the soil-soil moments over the half list too (soil_passes.skeleton_pass_1_half)
+            tb, own, soff, slen, acc = self._half_chunks(nl, P.kind, soil)
+            soil_passes.half_pass_1()(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a,
+                                      n_b, h, box, per, has_water, use_shepard, use_gradient, cfg.eig_min,
+                                      sp.art_eps, ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R,
+                                      self.vol, self.pw, pair_j, pair_k, self.n_front, self.n_back,
+                                      soil, tb, own, soff, slen, acc)
+        else:
+            pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a, n_b, h, box, per,
+                   has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
+                   ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
+                   self.pw, pair_j, pair_k, self.n_front, self.n_back, half)
         if use_gradient:
             stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, SOIL)
         # 2. walls extrapolated from the soil's total stress and velocity

@@ -224,6 +224,162 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n
         R[i, 2] = r2_
 
 
+# The half list of pass 1 (issue 15, with HALF_PAIRS): the moments of the correction matrix
+# (eq. 9 in 2D) are even in x_ij: row i adds -F V_j x_ij (x) x_ij, row j -F V_i x_ij (x) x_ij, the
+# same product x_ij (x) x_ij (x_ji = -x_ij exactly). Each soil-soil pair is visited once, by its
+# lower row (the other row skips it before its distance); the rows' chunks are those of pass 2
+# (neighbours.half_chunks), spills added in chunk order: deterministic on any thread count. The
+# wall neighbours, the water sums, pore, sig and R stay gathers of the row.
+@njit(parallel=True, cache=True)
+def skeleton_pass_1_half(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n_b, h, box, periodic,
+                         with_water, use_shepard, use_gradient, eig_min, art_eps,
+                         L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back,
+                         targets, tb, own, soff, slen, acc):
+    """``skeleton_pass_1`` with ``half`` True, the soil-soil moments over the half list (into
+    acc's columns 0-2, then L/regular per soil row)."""
+    n = x.shape[0]
+    ad = kernel_factor(h, 2)
+    r2cut = 4.0 * h * h * (1.0 + CUT_MARGIN)
+    shepard = with_water and use_shepard
+    for i in prange(n):
+        ki = kind[i]
+        if ki == SOIL:
+            continue
+        n_front[i] = 0
+        n_back[i] = 0
+        R[i, 0] = 0.0
+        R[i, 1] = 0.0
+        R[i, 2] = 0.0
+        if not with_water:
+            pore[i] = 0.0
+        elif ki == WATER:
+            s = 0.0
+            c = 0
+            for q in range(start[i], start[i] + n_a[i]):
+                j = grouped[q]
+                if kind[j] != SOIL:
+                    continue
+                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
+                if r2 > r2cut:
+                    continue
+                w = w_value(np.sqrt(r2), h, ad)
+                s += vol[j] * w
+                if w != 0.0:
+                    pair_j[start[i] + c] = j
+                    pair_k[start[i] + c] = w
+                    c += 1
+            n_front[i] = c
+            if shepard:
+                S[i] = s if s > 0.0 else 1.0
+        elif shepard:
+            S[i] = 1.0
+    nchunk = tb.shape[0] - 1
+    for ch in prange(nchunk):
+        if use_gradient:
+            for r in range(own[ch], own[ch + 1]):
+                acc[r, 0] = 0.0
+                acc[r, 1] = 0.0
+                acc[r, 2] = 0.0
+            for r in range(n + soff[ch], n + soff[ch] + slen[ch]):
+                acc[r, 0] = 0.0
+                acc[r, 1] = 0.0
+                acc[r, 2] = 0.0
+        top = own[ch + 1]
+        sbase = n + soff[ch] - top
+        for t in range(tb[ch], tb[ch + 1]):
+            i = targets[t]
+            num = 0.0
+            den = 0.0
+            axx = 0.0
+            axy = 0.0
+            ayy = 0.0
+            if use_gradient:
+                axx = acc[i, 0]
+                axy = acc[i, 1]
+                ayy = acc[i, 2]
+            voli = m[i] / rho[i]
+            cf = 0
+            cb = 0
+            last = start[i + 1] - 1
+            for q in range(start[i], start[i] + n_a[i]):
+                j = grouped[q]
+                soil_j = kind[j] == SOIL
+                if soil_j and j < i:
+                    continue          # the pair is the lower row's
+                dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
+                if r2 > r2cut:
+                    continue
+                gf = grad_factor(np.sqrt(r2), h, ad)
+                if gf == 0.0:
+                    continue
+                pair_j[start[i] + cf] = j
+                pair_k[start[i] + cf] = gf
+                cf += 1
+                if use_gradient:
+                    f = gf * m[j] / rho[j]
+                    axx -= f * dx * dx
+                    axy -= f * dx * dy
+                    ayy -= f * dy * dy
+                    if soil_j:
+                        fi = gf * voli
+                        row = j if j < top else sbase + j
+                        acc[row, 0] -= fi * dx * dx
+                        acc[row, 1] -= fi * dx * dy
+                        acc[row, 2] -= fi * dy * dy
+            if with_water:
+                b0 = start[i] + n_a[i]
+                for q in range(b0, b0 + n_b[i]):
+                    j = grouped[q]
+                    dx, dy, dz, r2 = pair_vector(x, i, j, box, periodic, 2)
+                    if r2 > r2cut:
+                        continue
+                    w = w_value(np.sqrt(r2), h, ad)
+                    num += pw[j] * w
+                    den += vol[j] * w
+                    if w != 0.0:
+                        pair_j[last - cb] = j
+                        pair_k[last - cb] = w
+                        cb += 1
+            n_front[i] = cf
+            n_back[i] = cb
+            if use_gradient:
+                acc[i, 0] = axx
+                acc[i, 1] = axy
+                acc[i, 2] = ayy
+            if with_water:
+                pore[i] = num / den if den > 0.0 else 0.0
+                if use_shepard:
+                    S[i] = den if den > 0.0 else 1.0
+            else:
+                pore[i] = 0.0
+            pp = (1.0 - porosity[i]) * pore[i]
+            sxx = stress[i, 0] - pp
+            syy = stress[i, 1] - pp
+            sxy = stress[i, 2]
+            sig[i, 0] = sxx
+            sig[i, 1] = syy
+            sig[i, 2] = sxy
+            sig[i, 3] = stress[i, 3] - pp
+            r0, r1, r2_ = artificial_stress_row(sxx, syy, sxy, rho[i], art_eps)
+            R[i, 0] = r0
+            R[i, 1] = r1
+            R[i, 2] = r2_
+    if use_gradient:
+        for t in prange(targets.shape[0]):
+            i = targets[t]
+            axx = acc[i, 0]
+            axy = acc[i, 1]
+            ayy = acc[i, 2]
+            for ch in range(slen.shape[0]):
+                r = i - own[ch + 1]
+                if 0 <= r < slen[ch]:
+                    row = n + soff[ch] + r
+                    axx += acc[row, 0]
+                    axy += acc[row, 1]
+                    ayy += acc[row, 2]
+            regular[i] = correction_from_moments(axx, axy, 0.0, ayy, 0.0, 0.0, 2, eig_min, L, i)
+
+
 @njit(parallel=True, cache=True)
 def skeleton_pass_2(x, v, v_ext, m, rho, vol, inv_rho2, sig, R, porosity, S, kind, targets, start, pair_j, pair_k,
                     n_front, n_back, h, box, periodic, is_wall, L, use_gradient, mode, c_sig, alpha, beta, art_n,
@@ -619,6 +775,7 @@ def _variant(dispatcher, name, flags):
 skeleton_pass_1_fast = _variant(skeleton_pass_1, "skeleton_pass_1_fast", {"arcp", "contract"})
 skeleton_pass_2_fast = _variant(skeleton_pass_2, "skeleton_pass_2_fast", {"contract"})
 skeleton_pass_2_half_fast = _variant(skeleton_pass_2_half, "skeleton_pass_2_half_fast", {"contract"})
+skeleton_pass_1_half_fast = _variant(skeleton_pass_1_half, "skeleton_pass_1_half_fast", {"arcp", "contract"})
 
 
 def pair_passes():
@@ -631,3 +788,8 @@ def pair_passes():
 def half_pass():
     """The half-list pass 2 as ``FAST_ARITHMETIC`` selects (used when ``HALF_PAIRS``, modes 0-2)."""
     return skeleton_pass_2_half_fast if FAST_ARITHMETIC else skeleton_pass_2_half
+
+
+def half_pass_1():
+    """The half-list pass 1 as ``FAST_ARITHMETIC`` selects (used when ``HALF_PAIRS``, modes 0-2)."""
+    return skeleton_pass_1_half_fast if FAST_ARITHMETIC else skeleton_pass_1_half

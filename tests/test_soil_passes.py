@@ -230,6 +230,8 @@ def test_half_list_evaluation_is_the_reference_to_round_off(monkeypatch, fast, s
         _close(getattr(a_sim.ws, name), getattr(b_sim.ws, name), name)
     for name in ("drag", "grad_v"):
         _close(getattr(a, name), getattr(b, name), name)
+    # pass 1's moments over the half list (skeleton_pass_1_half): L above, the fallback flags here
+    assert np.array_equal(a_sim.ws.regular[soil], b_sim.ws.regular[soil])
 
 
 @pytest.mark.parametrize("momentum", ["symmetric", "off", "particle"])
