@@ -352,7 +352,7 @@ class SoilRates:
             pass_1(P.x, P.m, P.rho, ws.p, P.porosity, P.stress, P.kind, start, grouped, n_a, n_b, h, box, per,
                    has_water, use_shepard, use_gradient, cfg.eig_min, sp.art_eps,
                    ws.L, ws.regular, self.pore_pressure, self.S, self.sig, self.R, self.vol,
-                   self.pw, pair_j, pair_k, self.n_front, self.n_back, half)
+                   self.pw, pair_j, pair_k, self.n_front, self.n_back)
         if use_gradient:
             stats["fallbacks"] += count_fallbacks(ws.regular, P.kind, SOIL)
         # 2. walls extrapolated from the soil's total stress and velocity
@@ -364,8 +364,7 @@ class SoilRates:
         w_dp = w_value(cfg.dx, h, ad)
         c_drag = cfg.rho_water * sp.g_ref / sp.k
         art_n = sp.art_n if sp.art_eps > 0 else 0.0
-        if half:
-            tb, own, soff, slen, acc = self._half_chunks(nl, P.kind, soil)
+        if half:     # the chunks and accumulator of pass 1 above
             soil_passes.half_pass()(P.x, P.v, self.v_ext, P.m, P.rho, self.vol, self.inv_rho2, self.sig, self.R,
                                     P.porosity, self.S, P.kind, soil, start, pair_j, pair_k, self.n_front,
                                     self.n_back, h, box, per, IS_WALL, ws.L, mode, sp.c_p, sp.alpha, sp.beta, art_n,

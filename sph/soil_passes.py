@@ -105,7 +105,7 @@ def particle_ratios(m, rho, p, porosity, kind, with_water, vol, inv_rho2, pw):
 @njit(parallel=True, cache=True)
 def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n_b, h, box, periodic,
                     with_water, use_shepard, use_gradient, eig_min, art_eps,
-                    L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back, half=False):
+                    L, regular, pore, S, sig, R, vol, pw, pair_j, pair_k, n_front, n_back):
     """Per-row quantities of the skeleton before the walls are filled (module docstring, 1).
 
     Soil rows: ``pore`` (p_f = sum_w V_w (p_w / n_w) W / sum_w V_w W, 0 without water
@@ -121,8 +121,7 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n
     neighbours with F(r) = W'(r)/r != 0 from the front (``n_front[i]`` of them, list order), its
     water neighbours with W != 0 from the back (``n_back[i]``, list order read backwards); a
     water row keeps its soil neighbours with W != 0 from the front (with ``with_water``).
-    With ``half`` a soil row keeps in its front only the soil neighbours j > i and the walls (the
-    half list of ``skeleton_pass_2_half``); its moments still sum over all of them.
+    The half-list form (soil-soil pairs once, ``HALF_PAIRS``) is ``skeleton_pass_1_half``.
     """
     n = x.shape[0]
     ad = kernel_factor(h, 2)
@@ -178,8 +177,7 @@ def skeleton_pass_1(x, m, rho, p, porosity, stress, kind, start, grouped, n_a, n
                 continue
             pair_j[start[i] + cf] = j
             pair_k[start[i] + cf] = gf
-            # half list: a soil pair is kept by its lower row only (stored anyway, no branch)
-            cf += 0 if half and j < i and kind[j] == SOIL else 1
+            cf += 1
             if use_gradient:
                 f = gf * m[j] / rho[j]
                 # A = sum V_j grad W (x) (x_j - x_i), grad W = f x_ij, x_j - x_i = -x_ij
